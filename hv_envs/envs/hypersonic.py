@@ -1,0 +1,606 @@
+"""The hypersonic fault-tolerant tracking env: a thin shell that integrates, injects faults and scores."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from hv_envs.faults import Fault, FaultSpec, Scenario, build_fault, get_scenario
+from hv_envs.models import LinearModel, TrimPoint, Vehicle, make_vehicle, rk4_step
+from hv_envs.models.crm import RigidState
+from hv_envs.models.vehicle import CRM_TRIM_H_FT, CRM_TRIM_V_FTPS
+from hv_envs.tasks import DISTURBANCE_PRESETS, Command, Disturbance, Prefilter, disturbance_derivative
+
+__all__ = ["Envelope", "HypersonicEnv", "RewardWeights"]
+
+#: Observation entries are clipped to this magnitude (scaled units) so they stay in the Box.
+OBS_LIMIT = 1000.0
+#: Time constant that turns an integrated error into an observation: obs = int(e) dt / (T * scale).
+INTEGRAL_SCALE_S = 10.0
+
+_OBSERVATION_MODES = ("outputs", "full")
+_INTEGRAL_MODES = ("measured", "true_sensed", "none")
+_PLANTS = ("nonlinear", "linear")
+_RESET_OPTIONS = ("scenario", "faults", "command", "disturbance", "episode_s")
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the reward terms (all reported in ``info["reward_terms"]``).
+
+    ``reward = -(h * (e_h / 1000 ft)^2 + V * (e_V / 100 ft/s)^2) - effort * |a|^2 + departure_term``
+    with the TRUE tracking errors ``e``. On departure the episode ends and
+    ``departure_term = -departure_per_step * (steps left in the episode)``, so that ending an
+    episode early never pays.
+    """
+
+    h: float = 1.0
+    V: float = 1.0
+    effort: float = 0.01
+    departure_per_step: float = 4.0
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """Departure bounds (absolute values); leaving any of them terminates the episode."""
+
+    alpha_deg: tuple[float, float] = (-10.0, 15.0)
+    q_bar_psf: tuple[float, float] = (500.0, 5000.0)
+    h_ft: tuple[float, float] = (60_000.0, 110_000.0)
+    V_ftps: tuple[float, float] = (5000.0, 11_000.0)
+
+
+def _dataclass_from(cls: type, value: Any, name: str) -> Any:
+    if value is None:
+        return cls()
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, dict):
+        allowed = {f.name for f in fields(cls)}
+        unknown = sorted(set(value) - allowed)
+        if unknown:
+            raise ValueError(f"{name} got unknown keys {unknown}; allowed: {sorted(allowed)}")
+        return replace(cls(), **value)
+    raise ValueError(f"{name} must be a {cls.__name__} or a dict, got {type(value).__name__}")
+
+
+def _positive(name: str, value: Any) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return value
+
+
+class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
+    """Altitude and airspeed tracking of a hypersonic vehicle under sensor and actuator faults.
+
+    ## Description
+
+    The vehicle (default: the rigid Parker et al. control-oriented model, seed 000's eqs. (1)–(5)
+    with ``g`` restored) starts in trimmed level flight at 85,000 ft and 7702.08 ft/s and must
+    follow altitude and airspeed step commands passed through a second-order prefilter, while
+    the scenario's faults corrupt its sensors (what the policy observes) or its actuators
+    (between the commanded and the applied input). The open-loop airframe is unstable
+    (short-period pole near +1.69 rad/s).
+
+    ## Action Space
+
+    ``Box(-1, 1, (2,), float32)``, mapped to input deviations from trim:
+    ``u = u_trim + a * [phi_range, delta_e_range]``, then actuator faults, then the physical
+    limits Phi in [0.05, 1.2] and delta_e in [-30, 30] deg. Actions outside [-1, 1] are clipped;
+    a non-finite action raises ``ValueError``.
+
+    | Num | Action | Min | Max | Unit |
+    |-----|--------|-----|-----|------|
+    | 0 | Phi - Phi_trim (fuel-to-air ratio) | -phi_range | +phi_range | - |
+    | 1 | delta_e - delta_e_trim (trailing-edge down +) | -delta_e_range_deg | +delta_e_range_deg | deg |
+
+    ## Observation Space
+
+    ``Box(-1000, 1000, (n,), float32)``; every entry is a deviation divided by its scale
+    (entries are clipped to +/-1000). ``env.unwrapped.observation_names`` lists them.
+
+    | Entries | Observation | Scale |
+    |---------|-------------|-------|
+    | measured | h, V (``"outputs"``) or every state (``"full"``) as the sensors read them, minus trim | below |
+    | 2 | reference ``y_ref`` (prefilter output) minus trim: h, V | 1000 ft, 100 ft/s |
+    | 2 | measured tracking error ``y_meas - y_ref``: h, V | 1000 ft, 100 ft/s |
+    | 2 (optional) | integral of the tracking error (``integral``) | 10 s x the channel scale |
+    | 2 (optional) | last action (``include_last_action=True``) | 1 |
+
+    Scales of the measured states: h 1000 ft, V 100 ft/s, alpha and theta 1 deg, q 1 deg/s.
+    ``integral="measured"`` (default) integrates the measured error, as a real controller can;
+    a gain fault ``f`` on an output then makes the TRUE output settle at ``command / f``.
+    ``integral="true_sensed"`` is seed 001's modelling: the integral of the TRUE error is a
+    state that passes through the output's sensor gain faults (taken about zero).
+
+    ## Rewards
+
+    ``-(w_h (e_h / 1000 ft)^2 + w_V (e_V / 100 ft/s)^2) - w_effort |a|^2`` with the TRUE errors,
+    plus ``-departure_per_step * steps_left`` on departure (:class:`RewardWeights`); the terms are
+    in ``info["reward_terms"]`` and sum to the reward.
+
+    ## Starting State
+
+    The trim point, exactly (no random initial state); the prefilter at rest. Randomness comes
+    only from the scenario: fault factors drawn in their bounds, random walks, sensor noise,
+    randomized command levels, each from its own stream of ``self.np_random``.
+
+    ## Episode End
+
+    Terminated on departure: alpha, dynamic pressure, altitude or airspeed outside the
+    :class:`Envelope`, or a non-finite state; ``info["termination"]`` names the reason and the
+    observation stays finite. Truncated when the scenario's ``duration_s`` (or ``episode_s``)
+    has elapsed.
+
+    ## Faults
+
+    ``scenario`` names a preset of ``hv_envs.faults.SCENARIOS`` (or is a ``Scenario`` or its
+    dict); ``faults`` replaces its fault list with ``FaultSpec`` objects or dicts. The ground
+    truth (each fault's activity, severity and factor) is in ``info["faults"]``, never in the
+    observation.
+
+    ## Arguments
+
+    | Argument | Default | Meaning |
+    |----------|---------|---------|
+    | ``vehicle`` | ``"crm_rigid"`` | a key of ``hv_envs.models.VEHICLES`` |
+    | ``scenario`` | ``"nominal"`` | preset name, ``Scenario`` or dict |
+    | ``faults`` | ``None`` | replaces the scenario's faults |
+    | ``command`` | ``None`` | replaces the scenario's ``Command`` (or dict) |
+    | ``disturbance`` | ``None`` | replaces the scenario's ``Disturbance`` (or dict or preset name) |
+    | ``episode_s`` | ``None`` | replaces the scenario's duration, s |
+    | ``control_dt`` | 0.05 | control period, s |
+    | ``sim_dt`` | vehicle default | RK4 step, s; ``control_dt`` must be a whole multiple |
+    | ``observation`` | ``"outputs"`` | ``"outputs"`` (h, V) or ``"full"`` (all states) |
+    | ``integral`` | ``"measured"`` | ``"measured"``, ``"true_sensed"`` or ``"none"`` |
+    | ``include_last_action`` | ``False`` | append the last action to the observation |
+    | ``plant`` | ``"nonlinear"`` | ``"linear"`` integrates the trim linearization (seed 000's setting) |
+    | ``reward_weights`` | ``RewardWeights()`` | dataclass or dict |
+    | ``envelope`` | ``Envelope()`` | dataclass or dict |
+    | ``phi_range`` | 0.25 | action half-range of Phi |
+    | ``delta_e_range_deg`` | 15.0 | action half-range of delta_e, deg |
+    | ``trim_h_ft``, ``trim_V_ftps`` | 85,000, 7702.0808 | trim condition |
+    | ``render_mode`` | ``None`` | ``"rgb_array"``: strip chart of h, V, inputs and fault onsets |
+
+    ``reset(options=...)`` accepts ``scenario``, ``faults``, ``command``, ``disturbance`` and
+    ``episode_s`` for that episode only.
+
+    ## Version History
+
+    * v0: initial release.
+
+    ## Example
+
+    >>> import gymnasium as gym
+    >>> import hv_envs
+    >>> env = gym.make("HypersonicSensorFault-v0")
+    >>> obs, info = env.reset(seed=123)
+    >>> obs
+    array([0., 0., 0., 0., 0., 0., 0., 0.], dtype=float32)
+    >>> env.unwrapped.observation_names
+    ('meas_h', 'meas_V', 'ref_h', 'ref_V', 'err_h', 'err_V', 'int_err_h', 'int_err_V')
+    >>> obs, reward, terminated, truncated, info = env.step([0.0, 0.0])
+    >>> round(float(info["reference"][0]), 4), info["faults"][0]["value"], info["termination"]
+    (0.0011, 0.5, None)
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(
+        self,
+        vehicle: str = "crm_rigid",
+        scenario: str | Scenario | dict[str, Any] = "nominal",
+        faults: Sequence[FaultSpec | dict[str, Any]] | None = None,
+        command: Command | dict[str, Any] | None = None,
+        disturbance: Disturbance | dict[str, Any] | str | None = None,
+        episode_s: float | None = None,
+        control_dt: float = 0.05,
+        sim_dt: float | None = None,
+        observation: str = "outputs",
+        integral: str = "measured",
+        include_last_action: bool = False,
+        plant: str = "nonlinear",
+        reward_weights: RewardWeights | dict[str, float] | None = None,
+        envelope: Envelope | dict[str, Any] | None = None,
+        phi_range: float = 0.25,
+        delta_e_range_deg: float = 15.0,
+        trim_h_ft: float = CRM_TRIM_H_FT,
+        trim_V_ftps: float = CRM_TRIM_V_FTPS,
+        render_mode: str | None = None,
+    ) -> None:
+        self.vehicle: Vehicle = make_vehicle(vehicle)
+        self.control_dt = _positive("control_dt", control_dt)
+        sim_dt = min(self.vehicle.default_sim_dt, self.control_dt) if sim_dt is None else _positive("sim_dt", sim_dt)
+        self.n_substeps = round(self.control_dt / sim_dt)
+        if self.n_substeps < 1 or not math.isclose(self.n_substeps * sim_dt, self.control_dt, rel_tol=1e-9):
+            raise ValueError(
+                f"sim_dt={sim_dt!r} must divide control_dt={self.control_dt!r} into a whole number of steps"
+            )
+        self.sim_dt = self.control_dt / self.n_substeps
+        for name, value, allowed in (
+            ("observation", observation, _OBSERVATION_MODES),
+            ("integral", integral, _INTEGRAL_MODES),
+            ("plant", plant, _PLANTS),
+        ):
+            if value not in allowed:
+                raise ValueError(f"{name}={value!r} is not allowed; allowed: {allowed}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode={render_mode!r} is not allowed; allowed: {self.metadata['render_modes']}")
+        self.observation_mode = observation
+        self.integral_mode = integral
+        self.include_last_action = bool(include_last_action)
+        self.plant = plant
+        self.render_mode = render_mode
+        self.reward_weights: RewardWeights = _dataclass_from(RewardWeights, reward_weights, "reward_weights")
+        self.envelope: Envelope = _dataclass_from(Envelope, envelope, "envelope")
+
+        self.trim_point: TrimPoint = self.vehicle.trim(
+            _positive("trim_h_ft", trim_h_ft), _positive("trim_V_ftps", trim_V_ftps)
+        )
+        self.linear_model: LinearModel = self.vehicle.linearize(self.trim_point)
+        self.action_half_range = np.array(
+            [_positive("phi_range", phi_range), math.radians(_positive("delta_e_range_deg", delta_e_range_deg))]
+        )
+        self._u_lower = np.asarray(self.vehicle.input_lower)
+        self._u_upper = np.asarray(self.vehicle.input_upper)
+
+        self._base = self._resolve(scenario, faults, command, disturbance, episode_s)
+        self._episode = self._base
+
+        scales = np.asarray(self.vehicle.state_scales)
+        self._measured_idx = (
+            np.asarray(self.vehicle.output_states) if observation == "outputs" else np.arange(self.vehicle.n_states)
+        )
+        self._output_idx = np.asarray(self.vehicle.output_states)
+        self._output_scales = scales[self._output_idx]
+        blocks = [(f"meas_{self.vehicle.state_names[i]}", scales[i]) for i in self._measured_idx]
+        blocks += [(f"ref_{self.vehicle.state_names[i]}", scales[i]) for i in self._output_idx]
+        blocks += [(f"err_{self.vehicle.state_names[i]}", scales[i]) for i in self._output_idx]
+        if integral != "none":
+            blocks += [
+                (f"int_err_{self.vehicle.state_names[i]}", INTEGRAL_SCALE_S * scales[i]) for i in self._output_idx
+            ]
+        if self.include_last_action:
+            blocks += [(f"last_action_{n}", 1.0) for n in self.vehicle.input_names]
+        self.observation_names = tuple(name for name, _ in blocks)
+        self._obs_scales = np.array([s for _, s in blocks])
+        self._measured_scales = scales[self._measured_idx]
+        self.observation_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (len(blocks),), np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (len(self.vehicle.input_names),), np.float32)
+
+        self._x = self.trim_point.x.copy()
+        self._t = 0.0
+        self._step_count = 0
+        self._history: dict[str, list[Any]] = {}
+
+    # ------------------------------------------------------------------ configuration
+
+    def _resolve(
+        self,
+        scenario: Any,
+        faults: Any = None,
+        command: Any = None,
+        disturbance: Any = None,
+        episode_s: Any = None,
+    ) -> Scenario:
+        base = get_scenario(scenario)
+        changes: dict[str, Any] = {}
+        if faults is not None:
+            if isinstance(faults, (FaultSpec, dict)) or not isinstance(faults, Sequence):
+                raise ValueError(f"faults must be a list of FaultSpec or dicts, got {type(faults).__name__}")
+            changes["faults"] = tuple(FaultSpec.coerce(f) for f in faults)
+        if command is not None:
+            changes["command"] = (
+                command if isinstance(command, Command) else Command.from_dict(_as_dict("command", command))
+            )
+        if disturbance is not None:
+            if isinstance(disturbance, str):
+                if disturbance not in DISTURBANCE_PRESETS:
+                    raise ValueError(
+                        f"disturbance={disturbance!r} is not a preset; allowed: {sorted(DISTURBANCE_PRESETS)}"
+                    )
+                disturbance = DISTURBANCE_PRESETS[disturbance]
+            elif not isinstance(disturbance, Disturbance):
+                disturbance = Disturbance.from_dict(_as_dict("disturbance", disturbance))
+            changes["disturbance"] = disturbance
+        if episode_s is not None:
+            changes["duration_s"] = _positive("episode_s", episode_s)
+        resolved = replace(base, **changes) if changes else base
+        self._expand_faults(resolved.faults)  # validates channels against this vehicle
+        return resolved
+
+    def _expand_faults(self, specs: Sequence[FaultSpec]) -> list[Fault]:
+        out: list[Fault] = []
+        for spec in specs:
+            names = self.vehicle.state_names if spec.target == "sensor" else self.vehicle.input_names
+            channels = names if spec.channel == "all" else (spec.channel,)
+            for channel in channels:
+                if channel not in names:
+                    raise ValueError(
+                        f"fault channel={channel!r} is not a {spec.target} channel of vehicle "
+                        f"{self.vehicle.name!r}; allowed: {('all', *names)}"
+                    )
+                index = names.index(channel)
+                if spec.target == "sensor":
+                    nominal, half = self.trim_point.x[index], math.inf
+                else:
+                    nominal, half = self.trim_point.u[index], self.action_half_range[index]
+                out.append(build_fault(replace(spec, channel=channel), index, nominal, half))
+        return out
+
+    # ------------------------------------------------------------------ model access
+
+    def action_to_input(self, action: np.ndarray) -> np.ndarray:
+        """Commanded physical input ``[Phi, delta_e rad]`` for a normalized action (clipped)."""
+        return self.trim_point.u + np.clip(action, -1.0, 1.0) * self.action_half_range
+
+    def input_to_action(self, u: np.ndarray) -> np.ndarray:
+        """Normalized action for a physical input ``[Phi, delta_e rad]`` (clipped to [-1, 1])."""
+        return np.clip((np.asarray(u) - self.trim_point.u) / self.action_half_range, -1.0, 1.0).astype(np.float32)
+
+    @property
+    def measured_channels(self) -> tuple[str, ...]:
+        """Names of the states the sensors report, in observation order."""
+        return tuple(self.vehicle.state_names[i] for i in self._measured_idx)
+
+    @property
+    def scenario(self) -> Scenario:
+        """The scenario of the current episode (after overrides)."""
+        return self._episode
+
+    # ------------------------------------------------------------------ gymnasium API
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        if options:
+            unknown = sorted(set(options) - set(_RESET_OPTIONS))
+            if unknown:
+                raise ValueError(f"reset options {unknown} are not allowed; allowed: {list(_RESET_OPTIONS)}")
+            self._episode = self._resolve(
+                options.get("scenario", self._base),
+                options.get("faults"),
+                options.get("command"),
+                options.get("disturbance"),
+                options.get("episode_s"),
+            )
+        else:
+            self._episode = self._base
+        ep = self._episode
+        # One root seed per purpose, drawn in a fixed order: adding a fault changes no other draw.
+        fault_root, command_root = (int(s) for s in self.np_random.integers(0, 2**63 - 1, size=2))
+        self._faults = self._expand_faults(ep.faults)
+        for i, fault in enumerate(self._faults):
+            fault.reset(np.random.default_rng([fault_root, i]))
+        self._sensor_faults = [f for f in self._faults if f.spec.target == "sensor"]
+        self._actuator_faults = [f for f in self._faults if f.spec.target == "actuator"]
+        self._levels = ep.command.levels(np.random.default_rng(command_root))
+        self._level_times = np.asarray(ep.command.times_s)
+        self._prefilter = Prefilter(ep.command.zeta, ep.command.omega_n, self.control_dt)
+        self._disturbance = ep.disturbance if ep.disturbance.active else None
+        self._max_steps = max(1, round(ep.duration_s / self.control_dt))
+
+        self._x = self.trim_point.x.copy()
+        self._t = 0.0
+        self._step_count = 0
+        self._integral = np.zeros(len(self._output_idx))
+        self._last_action = np.zeros(self.action_space.shape, dtype=np.float32)
+        self._u_cmd = self.trim_point.u.copy()
+        self._u_applied = self.trim_point.u.copy()
+        self._level = self._level_at(0.0)
+        self._measured = self._measure(self._x, self._t)
+        terms = {"tracking_h": 0.0, "tracking_V": 0.0, "effort": 0.0, "departure": 0.0}
+        obs = self._observation()
+        self._last_obs = obs
+        if self.render_mode is not None:
+            self._history = {k: [] for k in ("t", "x", "ref", "u")}
+            self._record()
+        return obs, self._info(terms, None)
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        a = np.asarray(action, dtype=float).reshape(-1)
+        if a.shape != self.action_space.shape or not np.all(np.isfinite(a)):
+            raise ValueError(
+                f"action must be a finite array of shape {self.action_space.shape}, got {np.asarray(action)!r}"
+            )
+        a = np.clip(a, -1.0, 1.0)
+        t0 = self._t
+        u_cmd = self.trim_point.u + a * self.action_half_range
+        u = u_cmd.copy()
+        for fault in self._actuator_faults:
+            u[fault.index] = fault.apply(t0, u[fault.index])
+        np.clip(u, self._u_lower, self._u_upper, out=u)
+        self._u_cmd, self._u_applied = u_cmd, u
+
+        x = self._x
+        rhs = self._rhs(u)
+        with np.errstate(all="ignore"):
+            for k in range(self.n_substeps):
+                x = rk4_step(rhs, t0 + k * self.sim_dt, x, self.sim_dt)
+        self._step_count += 1
+        self._t = self._step_count * self.control_dt
+        self._x = x
+        for fault in self._faults:
+            fault.advance(self.control_dt)
+        self._level = self._level_at(t0)
+        self._prefilter.step(self._level)
+
+        termination = self._departure(x)
+        weights = self.reward_weights
+        error_true = (
+            x[self._output_idx] - self.trim_point.x[self._output_idx] - self._prefilter.state[:, 0]
+        ) / self._output_scales
+        if termination is None:
+            self._measured = self._measure(x, self._t)
+            self._integrate_error(x)
+            obs = self._observation()
+            self._last_obs = obs
+            departure = 0.0
+        else:
+            obs = self._last_obs.copy()
+            error_true = np.nan_to_num(error_true, nan=OBS_LIMIT, posinf=OBS_LIMIT, neginf=-OBS_LIMIT)
+            departure = -weights.departure_per_step * (self._max_steps - self._step_count)
+        self._last_action = a.astype(np.float32)
+        terms = {
+            "tracking_h": -weights.h * float(min(error_true[0] ** 2, OBS_LIMIT**2)),
+            "tracking_V": -weights.V * float(min(error_true[1] ** 2, OBS_LIMIT**2)),
+            "effort": -weights.effort * float(a @ a),
+            "departure": departure,
+        }
+        reward = sum(terms.values())
+        truncated = termination is None and self._step_count >= self._max_steps
+        if self.render_mode is not None and termination is None:
+            self._record()
+        return obs, reward, termination is not None, truncated, self._info(terms, termination)
+
+    # ------------------------------------------------------------------ internals
+
+    def _rhs(self, u: np.ndarray):
+        dynamics, params = self.vehicle.dynamics, self.vehicle.params
+        disturbance = self._disturbance
+        if self.plant == "linear":
+            lm, x_trim, du = self.linear_model, self.trim_point.x, u - self.trim_point.u
+            bu = lm.B @ du
+
+            def f(t: float, x: np.ndarray) -> np.ndarray:
+                return lm.A @ (x - x_trim) + bu
+        else:
+
+            def f(t: float, x: np.ndarray) -> np.ndarray:
+                return dynamics(x, u, params)
+
+        if disturbance is None:
+            return f
+        v_trim, n = float(self.trim_point.x[RigidState.V]), self.vehicle.n_states
+        return lambda t, x: f(t, x) + disturbance_derivative(disturbance, t, v_trim, n)
+
+    def _level_at(self, t: float) -> np.ndarray:
+        k = int(np.searchsorted(self._level_times, t + 1e-9 * self.control_dt, side="right")) - 1
+        return self._levels[k] if k >= 0 else np.zeros(2)
+
+    def _measure(self, x: np.ndarray, t: float) -> np.ndarray:
+        y = x.copy()
+        for fault in self._sensor_faults:
+            y[fault.index] = fault.apply(t, y[fault.index])
+        return y
+
+    def _observation(self) -> np.ndarray:
+        trim = self.trim_point.x
+        ref = self._prefilter.state[:, 0]
+        measured_dev = self._measured - trim
+        error_meas = measured_dev[self._output_idx] - ref
+        parts = [measured_dev[self._measured_idx], ref, error_meas]
+        if self.integral_mode == "measured":
+            parts.append(self._integral)
+        elif self.integral_mode == "true_sensed":
+            parts.append(self._sensed_integral())
+        if self.include_last_action:
+            parts.append(self._last_action)
+        obs = np.concatenate(parts) / self._obs_scales
+        return np.clip(obs, -OBS_LIMIT, OBS_LIMIT).astype(np.float32)
+
+    def _integrate_error(self, x: np.ndarray) -> None:
+        """Rectangle rule over the control period, on the error at its end."""
+        if self.integral_mode == "none":
+            return
+        y = self._measured if self.integral_mode == "measured" else x
+        self._integral += self.control_dt * (
+            y[self._output_idx] - self.trim_point.x[self._output_idx] - self._prefilter.state[:, 0]
+        )
+
+    def _sensed_integral(self) -> np.ndarray:
+        sensed = self._integral.copy()
+        for fault in self._sensor_faults:
+            if fault.spec.kind == "gain" and fault.index in self._output_idx:
+                j = int(np.flatnonzero(self._output_idx == fault.index)[0])
+                s = fault.severity(self._t)
+                sensed[j] *= 1.0 + s * (fault.value - 1.0)
+        return sensed
+
+    def _departure(self, x: np.ndarray) -> str | None:
+        if not np.all(np.isfinite(x)):
+            return "non_finite_state"
+        env = self.envelope
+        alpha_deg = math.degrees(x[RigidState.ALPHA])
+        if not env.alpha_deg[0] <= alpha_deg <= env.alpha_deg[1]:
+            return "alpha_out_of_envelope"
+        h, v = x[RigidState.H], x[RigidState.V]
+        if not env.h_ft[0] <= h <= env.h_ft[1]:
+            return "altitude_out_of_envelope"
+        if not env.V_ftps[0] <= v <= env.V_ftps[1]:
+            return "airspeed_out_of_envelope"
+        if not env.q_bar_psf[0] <= self._q_bar(x) <= env.q_bar_psf[1]:
+            return "dynamic_pressure_out_of_envelope"
+        return None
+
+    def _q_bar(self, x: np.ndarray) -> float:
+        p = self.vehicle.params
+        rigid = getattr(p, "rigid", p)
+        rho = rigid.rho_0 * math.exp(-(x[RigidState.H] - rigid.h_0) / rigid.h_s)
+        return 0.5 * rho * x[RigidState.V] ** 2
+
+    def _info(self, terms: dict[str, float], termination: str | None) -> dict[str, Any]:
+        return {
+            "time_s": self._t,
+            "state": self._x.copy(),
+            "measurement": self._measured[self._measured_idx].copy(),
+            "command": self._level.copy(),
+            "reference": self._prefilter.state[:, 0].copy(),
+            "reference_rate": self._prefilter.state[:, 1].copy(),
+            "u_commanded": self._u_cmd.copy(),
+            "u_applied": self._u_applied.copy(),
+            "faults": [f.info(self._t) for f in self._faults],
+            "reward_terms": terms,
+            "termination": termination,
+        }
+
+    def _record(self) -> None:
+        h = self._history
+        h["t"].append(self._t)
+        h["x"].append(self._x.copy())
+        h["ref"].append(self._prefilter.state[:, 0].copy())
+        h["u"].append(self._u_applied.copy())
+
+    def render(self) -> np.ndarray | None:
+        """Strip chart of h and V against the reference, the inputs and the fault onsets."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' to gym.make")
+            return None
+        from hv_envs.rendering import strip_chart
+
+        return strip_chart(self)
+
+    def config(self) -> dict[str, Any]:
+        """The resolved configuration of this env, as plain data (for logs and results)."""
+        return {
+            "vehicle": self.vehicle.name,
+            "scenario": self._base.to_dict(),
+            "control_dt": self.control_dt,
+            "sim_dt": self.sim_dt,
+            "observation": self.observation_mode,
+            "integral": self.integral_mode,
+            "include_last_action": self.include_last_action,
+            "plant": self.plant,
+            "reward_weights": asdict(self.reward_weights),
+            "envelope": asdict(self.envelope),
+            "action_half_range": self.action_half_range.tolist(),
+            "trim_state": self.trim_point.x.tolist(),
+            "trim_input": self.trim_point.u.tolist(),
+        }
+
+
+def _as_dict(name: str, value: Any) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise ValueError(f"{name} must be a dataclass or a dict, got {type(value).__name__}")
+    return value

@@ -1,0 +1,237 @@
+"""Task pieces as plain data: step commands, the reference prefilter and bounded disturbances.
+
+A :class:`Command` is a schedule of step levels of altitude and airspeed (deviations from trim)
+that passes through the second-order prefilter ``wn^2 / (s^2 + 2 zeta wn s + wn^2)`` of both
+papers (seed 000: zeta = 0.95, wn = 0.03 rad/s; seed 001, eq. (27): zeta = 0.9, wn = 0.1 rad/s);
+the prefilter output is the reference ``y_ref`` to track. A :class:`Disturbance` is an additive
+term on the state derivatives, seed 000's ``omega(t)`` in eq. (6).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from scipy.linalg import expm
+
+__all__ = ["DISTURBANCE_PRESETS", "Command", "Disturbance", "Prefilter", "disturbance_derivative"]
+
+
+def _finite(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class Command:
+    """Step schedule of the tracked outputs, as deviations from trim.
+
+    Attributes
+    ----------
+    times_s : tuple of float, s
+        Times at which each level starts, strictly increasing, the first ``>= 0``.
+    h_ft : tuple of float, ft
+        Altitude level from each time on (deviation from trim altitude).
+    V_ftps : tuple of float, ft/s
+        Airspeed level from each time on (deviation from trim airspeed).
+    zeta : float
+        Prefilter damping ratio, ``> 0``.
+    omega_n : float, rad/s
+        Prefilter natural frequency, ``> 0``.
+    h_range_ft, V_range_ftps : (float, float) or None
+        If given, every level of that channel is drawn per episode, uniformly in the range,
+        from the env's command stream (used to randomize training).
+    """
+
+    times_s: tuple[float, ...] = (0.0,)
+    h_ft: tuple[float, ...] = (1000.0,)
+    V_ftps: tuple[float, ...] = (100.0,)
+    zeta: float = 0.9
+    omega_n: float = 0.1
+    h_range_ft: tuple[float, float] | None = None
+    V_range_ftps: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("times_s", "h_ft", "V_ftps"):
+            object.__setattr__(self, name, tuple(_finite(f"Command.{name}", v) for v in getattr(self, name)))
+        n = len(self.times_s)
+        if n == 0 or len(self.h_ft) != n or len(self.V_ftps) != n:
+            raise ValueError(
+                "Command.times_s, h_ft and V_ftps must be non-empty and of equal length, got "
+                f"{len(self.times_s)}, {len(self.h_ft)}, {len(self.V_ftps)}"
+            )
+        if self.times_s[0] < 0 or any(b <= a for a, b in zip(self.times_s, self.times_s[1:], strict=False)):
+            raise ValueError(f"Command.times_s must start at >= 0 and increase strictly, got {self.times_s}")
+        for name in ("zeta", "omega_n"):
+            if not _finite(f"Command.{name}", getattr(self, name)) > 0:
+                raise ValueError(f"Command.{name} must be > 0, got {getattr(self, name)!r}")
+        for name in ("h_range_ft", "V_range_ftps"):
+            rng = getattr(self, name)
+            if rng is not None:
+                lo, hi = (_finite(f"Command.{name}", v) for v in rng)
+                if lo > hi:
+                    raise ValueError(f"Command.{name} must be (low, high) with low <= high, got {rng}")
+                object.__setattr__(self, name, (lo, hi))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-data form (JSON-serialisable)."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Command:
+        """Inverse of :meth:`to_dict`; unknown keys raise ``TypeError`` naming them."""
+        data = dict(data)
+        for key in ("times_s", "h_ft", "V_ftps"):
+            if key in data:
+                data[key] = tuple(data[key])
+        for key in ("h_range_ft", "V_range_ftps"):
+            if data.get(key) is not None:
+                data[key] = tuple(data[key])
+        return cls(**data)
+
+    def levels(self, rng: np.random.Generator) -> np.ndarray:
+        """Levels for one episode, shape ``(n_steps, 2)`` as ``[dh ft, dV ft/s]``.
+
+        Draws from ``rng`` only for the channels that have a range.
+        """
+        levels = np.column_stack((self.h_ft, self.V_ftps)).astype(float)
+        for column, rng_bounds in enumerate((self.h_range_ft, self.V_range_ftps)):
+            if rng_bounds is not None:
+                levels[:, column] = rng.uniform(rng_bounds[0], rng_bounds[1], size=len(self.times_s))
+        return levels
+
+
+class Prefilter:
+    """Exact zero-order-hold discretization of the second-order prefilter, two channels.
+
+    The command level is piecewise constant over a control period, so
+    ``z[k+1] = Ad z[k] + Bd r[k]`` is exact for ``z = [y, y_dot]`` per channel.
+
+    Parameters
+    ----------
+    zeta : float
+        Damping ratio.
+    omega_n : float, rad/s
+        Natural frequency.
+    dt : float, s
+        Control period.
+    """
+
+    def __init__(self, zeta: float, omega_n: float, dt: float) -> None:
+        a = np.array([[0.0, 1.0], [-(omega_n**2), -2.0 * zeta * omega_n]])
+        b = np.array([[0.0], [omega_n**2]])
+        block = np.zeros((3, 3))
+        block[:2, :2] = a
+        block[:2, 2:] = b
+        phi = expm(block * dt)
+        self._ad = phi[:2, :2]
+        self._bd = phi[:2, 2]
+        self.state = np.zeros((2, 2))  # rows: channel (h, V); columns: (y, y_dot)
+
+    def reset(self) -> None:
+        """Start from rest at zero deviation (the vehicle starts at trim)."""
+        self.state[:] = 0.0
+
+    def step(self, level: np.ndarray) -> None:
+        """Advance one control period with the command ``level`` (shape (2,)) held."""
+        self.state = self.state @ self._ad.T + np.outer(level, self._bd)
+
+    @property
+    def reference(self) -> np.ndarray:
+        """Current reference deviation ``[dh_ref ft, dV_ref ft/s]``."""
+        return self.state[:, 0].copy()
+
+    @property
+    def reference_rate(self) -> np.ndarray:
+        """Current reference rate ``[ft/s, ft/s^2]``."""
+        return self.state[:, 1].copy()
+
+
+DISTURBANCE_KINDS = ("none", "seed000", "gust")
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """Bounded additive disturbance on the rigid state derivatives (seed 000, eq. (6)).
+
+    Kinds
+    -----
+    ``"none"``
+        No disturbance.
+    ``"seed000"``
+        Seed 000's ``omega(t) = [2 sin t, 3 cos t, 0.3 sin t, 0.3 sin t, 0.5 sin t]`` on
+        ``[h_dot ft/s, V_dot ft/s^2, alpha_dot, theta_dot, q_dot]``, times ``scale``. The paper
+        gives no units. With ``angles_in_deg=True`` (default) the angular entries are read as
+        deg/s and deg/s^2: read as rad, the alpha_dot term alone swings alpha by +/-17 deg at
+        1 rad/s, outside every envelope of this vehicle.
+    ``"gust"``
+        A 1-cosine vertical gust ``w(t) = (A/2)(1 - cos(2 pi (t - start)/length))`` on
+        ``start <= t <= start + length``, entering as ``alpha_dot += w_dot / V_trim`` so that
+        it shifts alpha by ``w / V`` while it blows. ``A = scale * 30 ft/s``.
+    """
+
+    kind: str = "none"
+    scale: float = 1.0
+    angles_in_deg: bool = True
+    start_s: float = 20.0
+    length_s: float = 4.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in DISTURBANCE_KINDS:
+            raise ValueError(f"Disturbance.kind={self.kind!r} is not allowed; allowed: {DISTURBANCE_KINDS}")
+        if not (_finite("Disturbance.scale", self.scale) >= 0):
+            raise ValueError(f"Disturbance.scale must be >= 0, got {self.scale!r}")
+        if not (_finite("Disturbance.start_s", self.start_s) >= 0):
+            raise ValueError(f"Disturbance.start_s must be >= 0, got {self.start_s!r}")
+        if not (_finite("Disturbance.length_s", self.length_s) > 0):
+            raise ValueError(f"Disturbance.length_s must be > 0, got {self.length_s!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-data form (JSON-serialisable)."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Disturbance:
+        """Inverse of :meth:`to_dict`."""
+        return cls(**data)
+
+    @property
+    def active(self) -> bool:
+        """Whether this disturbance is ever non-zero."""
+        return self.kind != "none" and self.scale > 0
+
+
+#: Gust amplitude at ``scale = 1``, ft/s (about 0.22 deg of alpha at V = 7700 ft/s).
+GUST_AMPLITUDE_FTPS = 30.0
+
+_SEED000_AMPLITUDES = np.array([2.0, 3.0, 0.3, 0.3, 0.5])
+
+
+def disturbance_derivative(d: Disturbance, t: float, v_trim: float, n_states: int) -> np.ndarray:
+    """The disturbance's contribution to ``xdot`` at time ``t``, shape ``(n_states,)``.
+
+    Acts on the five rigid states; elastic states (if any) get zero.
+    """
+    out = np.zeros(n_states)
+    if d.kind == "seed000":
+        out[:5] = d.scale * _SEED000_AMPLITUDES * np.array([math.sin(t), math.cos(t), *(3 * [math.sin(t)])])
+        if d.angles_in_deg:
+            out[2:5] *= math.pi / 180.0
+    elif d.kind == "gust" and d.start_s <= t <= d.start_s + d.length_s:
+        w_rate = (
+            d.scale * GUST_AMPLITUDE_FTPS * math.pi / d.length_s * math.sin(2 * math.pi * (t - d.start_s) / d.length_s)
+        )
+        out[2] = w_rate / v_trim
+    return out
+
+
+# Named disturbance presets, so that scenarios can refer to them by name.
+DISTURBANCE_PRESETS: dict[str, Disturbance] = {
+    "none": Disturbance("none"),
+    "seed000": Disturbance("seed000"),
+    "gust": Disturbance("gust"),
+}

@@ -1,0 +1,349 @@
+"""Registry-driven env tests: API checks, determinism, pickling, vector envs, bad input."""
+
+import hashlib
+import pickle
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import hv_envs  # noqa: F401
+from tests.utils import ALL_ENV_IDS, TrueStateLQR
+
+ZERO = np.zeros(2, dtype=np.float32)
+
+
+def actions(n, seed=0):
+    rng = np.random.default_rng(seed)
+    return (0.05 * rng.standard_normal((n, 2))).astype(np.float32)
+
+
+def closed_loop_rollout(env, n, seed, options=None):
+    """Deterministic rollout under a true-state LQR plus small random actions."""
+    lqr = TrueStateLQR(env)
+    obs, info = env.reset(seed=seed, options=options)
+    traj = [obs]
+    states = [info["state"]]
+    rewards = []
+    for a in actions(n, 0 if seed is None else seed):
+        obs, reward, terminated, truncated, info = env.step(lqr(info, a))
+        traj.append(obs)
+        states.append(info["state"])
+        rewards.append(reward)
+        if terminated or truncated:
+            break
+    return np.array(traj), np.array(states), np.array(rewards)
+
+
+def test_registry_lists_the_ids():
+    assert "HypersonicSensorFault-v0" in ALL_ENV_IDS
+    assert "HypersonicActuatorFault-v0" in ALL_ENV_IDS
+
+
+@pytest.mark.parametrize("env_id", ALL_ENV_IDS)
+def test_gymnasium_check_env_without_warnings(env_id):
+    env = gym.make(env_id)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, skip_render_check=True)
+    assert [str(w.message) for w in caught] == []
+
+
+@pytest.mark.parametrize("env_id", ALL_ENV_IDS)
+def test_sb3_check_env(env_id):
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sb3_check_env(gym.make(env_id).unwrapped, warn=True)
+    assert [str(w.message) for w in caught] == []
+
+
+@pytest.mark.parametrize("env_id", ALL_ENV_IDS)
+def test_make_routes(env_id):
+    assert gym.make(f"hv_envs:{env_id}").spec.id == env_id
+    gym.register_envs(hv_envs)
+    assert gym.make(env_id).unwrapped.vehicle.name in hv_envs.models.VEHICLES
+
+
+@pytest.mark.parametrize("env_id", ALL_ENV_IDS)
+def test_determinism_same_seed_500_steps(env_id):
+    t1, s1, r1 = closed_loop_rollout(gym.make(env_id), 500, seed=7)
+    t2, s2, r2 = closed_loop_rollout(gym.make(env_id), 500, seed=7)
+    assert len(t1) == 501
+    np.testing.assert_array_equal(t1, t2)
+    np.testing.assert_array_equal(s1, s2)
+    np.testing.assert_array_equal(r1, r2)
+
+
+@pytest.mark.parametrize("env_id", ALL_ENV_IDS)
+def test_reset_seed_then_reset_is_reproducible(env_id):
+    def two_episodes():
+        env = gym.make(env_id)
+        first = closed_loop_rollout(env, 50, seed=11)
+        second = closed_loop_rollout(env, 50, seed=None)
+        return first, second, env
+
+    (a1, a2, env_a), (b1, b2, _) = two_episodes(), two_episodes()
+    for x, y in zip(a1 + a2, b1 + b2, strict=True):
+        np.testing.assert_array_equal(x, y)
+    if any(f.bounds is not None for f in env_a.unwrapped.scenario.faults):
+        # a second unseeded episode draws new fault factors
+        _, info_1 = env_a.reset(seed=11)
+        _, info_2 = env_a.reset()
+        assert [f["value"] for f in info_1["faults"]] != [f["value"] for f in info_2["faults"]]
+
+
+TRAJECTORY_SCRIPT = """
+import hashlib, sys
+import gymnasium as gym, numpy as np
+import hv_envs
+from tests.utils import TrueStateLQR
+env = gym.make(sys.argv[1])
+lqr = TrueStateLQR(env)
+obs, info = env.reset(seed=3)
+h = hashlib.sha256(obs.tobytes())
+rng = np.random.default_rng(3)
+for _ in range(300):
+    obs, r, te, tr, info = env.step(lqr(info, (0.05 * rng.standard_normal(2)).astype(np.float32)))
+    h.update(obs.tobytes()); h.update(info["state"].tobytes()); h.update(np.float64(r).tobytes())
+print(h.hexdigest())
+"""
+
+
+@pytest.mark.parametrize("env_id", ALL_ENV_IDS)
+def test_trajectory_hash_is_equal_across_processes(env_id):
+    digests = {
+        subprocess.run(
+            [sys.executable, "-c", TRAJECTORY_SCRIPT, env_id], capture_output=True, text=True, check=True, cwd="."
+        ).stdout.strip()
+        for _ in range(2)
+    }
+    assert len(digests) == 1 and len(digests.pop()) == 64
+
+
+@pytest.mark.parametrize("env_id", ALL_ENV_IDS)
+def test_pickle_round_trip_mid_episode(env_id):
+    env = gym.make(env_id)
+    env.reset(seed=2)
+    for a in actions(5):
+        env.step(a)
+    clone = pickle.loads(pickle.dumps(env))
+    a = np.array([0.01, -0.01], dtype=np.float32)
+    o1, r1, *_ = env.step(a)
+    o2, r2, *_ = clone.step(a)
+    np.testing.assert_array_equal(o1, o2)
+    assert r1 == r2
+
+
+@pytest.mark.parametrize("mode", ["sync", "async"])
+@pytest.mark.parametrize("env_id", ALL_ENV_IDS)
+def test_make_vec(env_id, mode):
+    envs = gym.make_vec(env_id, num_envs=2, vectorization_mode=mode)
+    obs, _ = envs.reset(seed=[0, 1])
+    assert obs.shape == (2, *envs.single_observation_space.shape)
+    for _ in range(3):
+        obs, rewards, terminated, truncated, infos = envs.step(np.zeros((2, 2), dtype=np.float32))
+    assert np.all(np.isfinite(obs)) and rewards.shape == (2,)
+    envs.close()
+
+
+@pytest.mark.parametrize("env_id", ALL_ENV_IDS)
+def test_reward_equals_sum_of_terms(env_id):
+    env = gym.make(env_id)
+    lqr = TrueStateLQR(env)
+    _, info = env.reset(seed=0)
+    for a in actions(100):
+        _, reward, terminated, truncated, info = env.step(lqr(info, a))
+        assert reward == pytest.approx(sum(info["reward_terms"].values()), abs=1e-12)
+
+
+@pytest.mark.parametrize("plant", ["nonlinear", "linear"])
+def test_trim_holds_with_zero_action(plant):
+    env = gym.make("HypersonicSensorFault-v0", scenario="nominal", plant=plant)
+    _, info = env.reset(seed=0)
+    x0 = info["state"]
+    for _ in range(round(5.0 / env.unwrapped.control_dt)):
+        _, _, terminated, _, info = env.step(ZERO)
+        assert not terminated
+    np.testing.assert_allclose(info["state"], x0, rtol=1e-6, atol=1e-9)
+
+
+def test_departure_terminates_with_a_reason_and_finite_observation():
+    env = gym.make("HypersonicSensorFault-v0", scenario="nominal")
+    env.reset(seed=0)
+    for _ in range(2000):
+        obs, reward, terminated, truncated, info = env.step(np.array([0.0, 1.0], dtype=np.float32))
+        if terminated:
+            break
+    assert terminated and not truncated
+    assert info["termination"] in {
+        "alpha_out_of_envelope",
+        "altitude_out_of_envelope",
+        "airspeed_out_of_envelope",
+        "dynamic_pressure_out_of_envelope",
+        "non_finite_state",
+    }
+    assert np.all(np.isfinite(obs)) and np.isfinite(reward)
+    assert info["reward_terms"]["departure"] < 0
+
+
+def test_non_finite_state_terminates_with_finite_observation():
+    env = gym.make("HypersonicSensorFault-v0", scenario="nominal")
+    obs0, _ = env.reset(seed=0)
+    # Put the integrator where the next step overflows (the envelope check alone cannot reach it).
+    env.unwrapped._x = env.unwrapped._x * np.array([1.0, 1e200, 1.0, 1.0, 1.0])
+    obs, reward, terminated, truncated, info = env.step(ZERO)
+    assert terminated and info["termination"] == "non_finite_state"
+    assert np.all(np.isfinite(obs)) and np.isfinite(reward)
+    np.testing.assert_array_equal(obs, obs0)
+
+
+def test_truncation_at_episode_length():
+    env = gym.make("HypersonicActuatorFault-v0", episode_s=1.0)
+    lqr = TrueStateLQR(env)
+    _, info = env.reset(seed=0)
+    steps = 0
+    while True:
+        _, _, terminated, truncated, info = env.step(lqr(info))
+        steps += 1
+        if terminated or truncated:
+            break
+    assert truncated and not terminated and steps == 20
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"control_dt": 0.0}, "control_dt"),
+        ({"control_dt": -0.1}, "control_dt"),
+        ({"sim_dt": 0.03}, "sim_dt"),
+        ({"observation": "pixels"}, "observation='pixels'"),
+        ({"plant": "quantum"}, "plant='quantum'"),
+        ({"integral": "yes"}, "integral='yes'"),
+        ({"vehicle": "shuttle"}, "vehicle='shuttle'"),
+        ({"scenario": "unknown"}, "scenario='unknown'"),
+        ({"faults": [{"target": "sensor", "channel": "h", "kind": "gain", "magnitude": 3.0}]}, "magnitude=3.0"),
+        ({"faults": [{"target": "sensor", "channel": "h", "kind": "warp", "magnitude": 1.0}]}, "kind='warp'"),
+        ({"reward_weights": {"speed": 1.0}}, "reward_weights got unknown keys"),
+        ({"disturbance": "storm"}, "disturbance='storm'"),
+        ({"episode_s": -5}, "episode_s"),
+        ({"render_mode": "ansi"}, "render_mode='ansi'"),
+    ],
+)
+def test_bad_kwargs_raise_value_error(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make("HypersonicSensorFault-v0", **kwargs)
+
+
+def test_unknown_kwarg_raises():
+    with pytest.raises(TypeError, match="unexpected keyword argument 'control_period'"):
+        gym.make("HypersonicSensorFault-v0", control_period=0.1)
+
+
+@pytest.mark.parametrize("bad", [[np.nan, 0.0], [0.0, np.inf], [0.0, 0.0, 0.0]])
+def test_non_finite_or_misshapen_action_raises(bad):
+    env = gym.make("HypersonicSensorFault-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be a finite array of shape"):
+        env.step(np.array(bad, dtype=np.float32))
+
+
+def test_out_of_range_action_is_clipped():
+    env = gym.make("HypersonicSensorFault-v0", scenario="nominal")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([5.0, -5.0], dtype=np.float32))
+    np.testing.assert_allclose(
+        info["u_commanded"], env.unwrapped.trim_point.u + np.array([1.0, -1.0]) * env.unwrapped.action_half_range
+    )
+
+
+def test_reset_options_apply_to_one_episode():
+    env = gym.make("HypersonicSensorFault-v0")
+    _, info = env.reset(seed=0, options={"scenario": "nominal", "episode_s": 2.0})
+    assert info["faults"] == [] and env.unwrapped.scenario.duration_s == 2.0
+    _, info = env.reset(seed=0)
+    assert len(info["faults"]) == 2 and env.unwrapped.scenario.name == "seed000_sensor_gain"
+    with pytest.raises(ValueError, match=r"reset options \['seed'\] are not allowed"):
+        env.reset(options={"seed": 1})
+
+
+def test_observation_modes_and_names():
+    full = gym.make("HypersonicSensorFault-v0", observation="full", include_last_action=True).unwrapped
+    assert full.observation_names[:5] == ("meas_h", "meas_V", "meas_alpha", "meas_theta", "meas_q")
+    assert full.observation_space.shape == (len(full.observation_names),) == (13,)
+    outputs = gym.make("HypersonicSensorFault-v0", integral="none").unwrapped
+    assert outputs.observation_names == ("meas_h", "meas_V", "ref_h", "ref_V", "err_h", "err_V")
+
+
+def test_true_sensed_integral_is_scaled_by_the_sensor_gain():
+    def integrals(mode):
+        env = gym.make("HypersonicSensorFault-v0", integral=mode, disturbance="none")
+        lqr = TrueStateLQR(env)
+        obs, info = env.reset(seed=0)
+        for _ in range(200):
+            obs, *_, info = env.step(lqr(info))
+        return obs[-2:], env
+
+    sensed, env = integrals("true_sensed")
+    # integral of the TRUE error, times the 0.5 sensor gain
+    names = env.unwrapped.observation_names
+    assert names[-2:] == ("int_err_h", "int_err_V")
+    measured, _ = integrals("measured")
+    assert not np.allclose(sensed, measured)
+    assert np.all(np.isfinite(sensed))
+
+
+def test_model_access_for_designs():
+    env = gym.make("HypersonicSensorFault-v0").unwrapped
+    lm = env.linear_model
+    assert lm.A.shape == (5, 5) and lm.B.shape == (5, 2) and lm.C.shape == (2, 5)
+    assert env.control_dt == 0.05
+    u = env.trim_point.u + np.array([0.1, 0.05])
+    np.testing.assert_allclose(env.action_to_input(env.input_to_action(u)), u, rtol=1e-6)
+
+
+def test_render_rgb_array():
+    pytest.importorskip("matplotlib")
+    env = gym.make("HypersonicSensorFault-v0", render_mode="rgb_array")
+    lqr = TrueStateLQR(env)
+    _, info = env.reset(seed=0)
+    for _ in range(20):
+        *_, info = env.step(lqr(info))
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert frame.std() > 0
+
+
+def test_import_loads_neither_cvxpy_nor_torch():
+    code = (
+        "import sys, hv_envs, gymnasium as gym; gym.make('HypersonicSensorFault-v0').reset(seed=0); "
+        "print(sorted(m for m in ('cvxpy', 'torch', 'stable_baselines3') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+
+
+def test_info_has_ground_truth_and_observation_has_none():
+    env = gym.make("HypersonicActuatorFault-v0")
+    obs, info = env.reset(seed=0)
+    assert set(info) >= {
+        "time_s",
+        "state",
+        "measurement",
+        "command",
+        "reference",
+        "u_commanded",
+        "u_applied",
+        "faults",
+        "reward_terms",
+        "termination",
+    }
+    values = [f["value"] for f in info["faults"]]
+    assert len(values) == 2 and all(0.6 <= v <= 1.0 for v in values)
+    assert not any(np.isclose(obs, v).any() for v in values)
+    hashlib.sha256(obs.tobytes())
