@@ -1,0 +1,1 @@
+"""Classical baseline controllers (policy protocol shared with RL agents)."""
