@@ -20,6 +20,18 @@ ENV_IDS: dict[str, dict[str, str]] = {
     # ---------------------------------------------------------------- CRM rigid
     "HypersonicSensorFault-v0": {"vehicle": "crm_rigid", "scenario": "seed000_sensor_gain"},
     "HypersonicActuatorFault-v0": {"vehicle": "crm_rigid", "scenario": "seed001_actuator_gain"},
+    # ---------------------------------------------------------------- CRM flexible (calibrated)
+    # Seed 001's state feedback measures every state: observation="full" by default.
+    "FlexibleHypersonicSensorFault-v0": {
+        "vehicle": "crm_flexible",
+        "scenario": "seed001_sensor_gain",
+        "observation": "full",
+    },
+    "FlexibleHypersonicActuatorFault-v0": {
+        "vehicle": "crm_flexible",
+        "scenario": "seed001_actuator_gain",
+        "observation": "full",
+    },
 }
 
 for _env_id, _kwargs in ENV_IDS.items():

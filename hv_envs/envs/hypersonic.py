@@ -92,6 +92,12 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
     (between the commanded and the applied input). The open-loop airframe is unstable
     (short-period pole near +1.69 rad/s).
 
+    The ``Flexible*`` ids fly ``vehicle="crm_flexible"``: **CRM flexible (calibrated; the
+    published coupling table is not reproduced)**, the same vehicle with two elastic modes
+    (state ``[h, V, alpha, theta, q, eta1, eta1_dot, eta2, eta2_dot]``; ``"crm_flexible_3mode"``
+    adds a third), whose coupling coefficients are a documented calibration that trims exactly
+    at the published point (``docs/flexible_model.md``).
+
     ## Action Space
 
     ``Box(-1, 1, (2,), float32)``, mapped to input deviations from trim:
@@ -117,7 +123,8 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
     | 2 (optional) | integral of the tracking error (``integral``) | 10 s x the channel scale |
     | 2 (optional) | last action (``include_last_action=True``) | 1 |
 
-    Scales of the measured states: h 1000 ft, V 100 ft/s, alpha and theta 1 deg, q 1 deg/s.
+    Scales of the measured states: h 1000 ft, V 100 ft/s, alpha and theta 1 deg, q 1 deg/s,
+    eta 0.1 ft, eta_dot 2 ft/s.
     ``integral="measured"`` (default) integrates the measured error, as a real controller can;
     a gain fault ``f`` on an output then makes the TRUE output settle at ``command / f``.
     ``integral="true_sensed"`` is seed 001's modelling: the integral of the TRUE error is a

@@ -5,11 +5,12 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from enum import IntEnum
+from functools import cache
 from typing import Any
 
 import numpy as np
 
-from hv_envs.models import crm
+from hv_envs.models import crm, crm_flexible
 from hv_envs.models.linearize import linearize
 from hv_envs.models.trim import TrimPoint
 
@@ -21,6 +22,9 @@ CRM_TRIM_V_FTPS = 7702.0808
 #: Typical deviation of each rigid state, used to scale observations:
 #: h 1000 ft, V 100 ft/s, alpha 1 deg, theta 1 deg, q 1 deg/s.
 RIGID_STATE_SCALES = (1000.0, 100.0, float(np.deg2rad(1.0)), float(np.deg2rad(1.0)), float(np.deg2rad(1.0)))
+#: Typical deviation of each elastic mode (eta ft, eta_dot ft/s), about 1/20 of the static
+#: deflection's order and omega_1 times that for the rate.
+FLEXIBLE_MODE_SCALES = (0.1, 2.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,8 +133,39 @@ def _crm_rigid() -> Vehicle:
     )
 
 
+#: Label that must accompany the flexible vehicle wherever it appears.
+FLEXIBLE_LABEL = "CRM flexible (calibrated; the published coupling table is not reproduced)"
+
+
+@cache
+def _calibrated(n_modes: int) -> crm_flexible.FlexibleCRMParams:
+    target = crm_flexible.FlexibleCalibration() if n_modes == 2 else crm_flexible.FlexibleCalibration.three_modes()
+    return crm_flexible.calibrate(target)
+
+
+def _crm_flexible(n_modes: int = 2) -> Vehicle:
+    layout = crm_flexible.FlexibleState if n_modes == 2 else crm_flexible.FlexibleState3
+    return Vehicle(
+        name="crm_flexible" if n_modes == 2 else "crm_flexible_3mode",
+        label=FLEXIBLE_LABEL if n_modes == 2 else FLEXIBLE_LABEL.replace("flexible", "flexible, 3 modes", 1),
+        params=_calibrated(n_modes),
+        dynamics=crm_flexible.dynamics,
+        trim_fn=crm_flexible.trim,
+        state_layout=layout,
+        # RK4 error against solve_ivp (rtol 1e-10) over 10 s of closed-loop flight with a
+        # varying input: 2.2e-7 (2 modes, 0.005 s) and 5.3e-8 (3 modes, 0.0025 s) of each state's
+        # size or typical deviation, whichever is larger (tests/hv_envs/test_flexible.py).
+        default_sim_dt=0.005 if n_modes == 2 else 0.0025,
+        state_scales=RIGID_STATE_SCALES + n_modes * FLEXIBLE_MODE_SCALES,
+    )
+
+
 #: Vehicle factories by name.
-VEHICLES: dict[str, Callable[[], Vehicle]] = {"crm_rigid": _crm_rigid}
+VEHICLES: dict[str, Callable[[], Vehicle]] = {
+    "crm_rigid": _crm_rigid,
+    "crm_flexible": _crm_flexible,
+    "crm_flexible_3mode": lambda: _crm_flexible(3),
+}
 
 
 def make_vehicle(name: str) -> Vehicle:
