@@ -356,6 +356,11 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
         return np.clip((np.asarray(u) - self.trim_point.u) / self.action_half_range, -1.0, 1.0).astype(np.float32)
 
     @property
+    def observation_scales(self) -> np.ndarray:
+        """Scale of each observation entry: ``obs = value / scale`` (before clipping)."""
+        return self._obs_scales.copy()
+
+    @property
     def measured_channels(self) -> tuple[str, ...]:
         """Names of the states the sensors report, in observation order."""
         return tuple(self.vehicle.state_names[i] for i in self._measured_idx)

@@ -133,6 +133,14 @@ def _presets() -> dict[str, Scenario]:
             duration_s=500.0,
         ),
         Scenario(
+            "seed000_sensor_gain_calm",
+            "Seed 000's sensor fault and command without the omega(t) disturbance",
+            "design",
+            faults=(_sensor("h", "gain", magnitude=0.5), _sensor("V", "gain", magnitude=0.5)),
+            command=SEED000_COMMAND,
+            duration_s=500.0,
+        ),
+        Scenario(
             "seed001_sensor_gain",
             "Seed 001: every measured channel's gain drawn in [0.4, 1]",
             "design",

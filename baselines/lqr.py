@@ -1,0 +1,56 @@
+"""Nominal reference: LQR with integral action on the fault-free linearization (full state)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from baselines.observer_ftc import ScaledPlant, lqr_gain
+from baselines.policy import ClassicalPolicy, ObservationReader
+
+__all__ = ["LQRIntegralPolicy"]
+
+
+class LQRIntegralPolicy(ClassicalPolicy):
+    """``u = -Kx dx - Ki int(y_meas - y_ref) dt`` from an LQR on the augmented scaled plant.
+
+    Designed on the env's own fault-free linearization, scaled by the state scales and the
+    action half-ranges; ``Q = diag(I, q_int I)``, ``R = I``. It measures every state
+    (``observation="full"``) and integrates the measured tracking error itself (rectangle
+    rule at the env's ``control_dt``). It knows nothing of faults: the reference that every
+    fault-tolerant design must beat.
+    """
+
+    required_env_kwargs = {"observation": "full"}
+
+    def __init__(self, env: Any, q_int: float = 1.0, name: str = "lqr_integral") -> None:
+        super().__init__()
+        self.name = name
+        base = env.unwrapped
+        if base.observation_mode != "full":
+            raise ValueError(f"LQRIntegralPolicy needs observation='full', got observation={base.observation_mode!r}")
+        plant = ScaledPlant.from_env(env)
+        n, m = plant.B.shape
+        p = plant.C.shape[0]
+        a_aug = np.block([[plant.A, np.zeros((n, p))], [plant.C, np.zeros((p, p))]])
+        b_aug = np.vstack([plant.B, np.zeros((p, m))])
+        q = np.diag(np.concatenate([np.ones(n), q_int * np.ones(p)]))
+        k = lqr_gain(a_aug, b_aug, q, np.eye(m))
+        self._kx, self._ki = k[:, :n], k[:, n:]
+        self.reader = ObservationReader(env)
+        self.states = base.vehicle.state_names
+        self.outputs = tuple(self.states[i] for i in base.vehicle.output_states)
+        self._tx_inv = 1.0 / np.diag(plant.Tx)
+        self._ty_inv = 1.0 / np.diag(plant.Ty)
+        self._dt = base.control_dt
+        self._p = p
+
+    def _initial_state(self) -> np.ndarray:
+        return np.zeros(self._p)
+
+    def _act(self, observation: np.ndarray, integral: np.ndarray):
+        x = self.reader.measured(observation, self.states) * self._tx_inv
+        error = self.reader.read(observation, tuple(f"err_{c}" for c in self.outputs)) * self._ty_inv
+        u = np.clip(-self._kx @ x - self._ki @ integral, -1.0, 1.0)
+        return u, integral + self._dt * error
