@@ -6,7 +6,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: test bench lint install
+.PHONY: test bench lint install leaderboard
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -19,6 +19,9 @@ install: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest
+
+leaderboard: $(STAMP)
+	$(PY) -m train.leaderboard
 
 bench: $(STAMP)
 	$(PY) benchmarks/step_throughput.py

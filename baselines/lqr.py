@@ -16,7 +16,9 @@ class LQRIntegralPolicy(ClassicalPolicy):
     """``u = -Kx dx - Ki int(y_meas - y_ref) dt`` from an LQR on the augmented scaled plant.
 
     Designed on the env's own fault-free linearization, scaled by the state scales and the
-    action half-ranges; ``Q = diag(I, q_int I)``, ``R = I``. It measures every state
+    action half-ranges; ``Q = diag(I_rigid, 0_elastic, q_int I)``, ``R = I`` (the stable,
+    lightly damped elastic modes are measured and fed back but not weighted: weighting them
+    makes the gains fight the structure and saturates the elevator). It measures every state
     (``observation="full"``) and integrates the measured tracking error itself (rectangle
     rule at the env's ``control_dt``). It knows nothing of faults: the reference that every
     fault-tolerant design must beat.
@@ -35,7 +37,8 @@ class LQRIntegralPolicy(ClassicalPolicy):
         p = plant.C.shape[0]
         a_aug = np.block([[plant.A, np.zeros((n, p))], [plant.C, np.zeros((p, p))]])
         b_aug = np.vstack([plant.B, np.zeros((p, m))])
-        q = np.diag(np.concatenate([np.ones(n), q_int * np.ones(p)]))
+        state_weights = np.array([1.0 if i < 5 else 0.0 for i in range(n)])
+        q = np.diag(np.concatenate([state_weights, q_int * np.ones(p)]))
         k = lqr_gain(a_aug, b_aug, q, np.eye(m))
         self._kx, self._ki = k[:, :n], k[:, n:]
         self.reader = ObservationReader(env)

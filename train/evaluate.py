@@ -1,0 +1,233 @@
+"""One evaluator for every policy: classical controllers and SB3 agents alike.
+
+A *job* is plain data — policy name, env id, scenario, seed, env kwargs — so that a suite is a
+list of jobs that any executor can run: local processes (default) or a Ray cluster
+(``executor="ray"``, the optional ``ray`` extra). Each job returns one per-episode record
+(metrics on the TRUE tracking error plus provenance); records are keyed, so a run can be
+interrupted and resumed.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import os
+import subprocess
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import asdict, dataclass, field
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import hv_envs
+from hv_envs.faults import get_scenario
+from hv_envs.metrics import EpisodeLog, episode_metrics
+
+__all__ = ["Job", "evaluate", "git_revision", "run_episode", "run_job"]
+
+EXECUTORS = ("local", "ray", "serial")
+
+
+@dataclass(frozen=True)
+class Job:
+    """One episode to run: which policy, where, under which scenario, with which seed."""
+
+    policy: str
+    env_id: str
+    scenario: str
+    seed: int
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def key(self) -> str:
+        """Identity of the job in a results file."""
+        return json.dumps([self.policy, self.env_id, self.scenario, self.seed, self.env_kwargs], sort_keys=True)
+
+
+@cache
+def git_revision() -> str:
+    """The git revision of the working tree (``"unknown"`` outside a repository)."""
+    try:
+        rev = subprocess.run(
+            ["git", "rev-parse", "--short=12", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=Path(__file__).resolve().parent,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=Path(__file__).resolve().parent,
+        ).stdout.strip()
+        return rev + ("-dirty" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def run_episode(
+    env: gym.Env, policy: Any, seed: int, options: dict[str, Any] | None = None, trace_every: int = 0
+) -> tuple[EpisodeLog, dict[str, Any]]:
+    """Fly one episode; return its log and (if ``trace_every``) a downsampled trace.
+
+    The policy sees only observations; the log takes the ground truth from ``info``.
+    """
+    base = env.unwrapped
+    obs, info = env.reset(seed=seed, options=options)
+    trim = base.trim_point.x
+    outputs = list(base.vehicle.output_states)
+    rows: dict[str, list[Any]] = {k: [] for k in ("t", "y", "ref", "cmd", "a", "alpha", "qbar", "u")}
+    start = True
+    while True:
+        action, _ = policy.predict(obs, episode_start=np.array([start]), deterministic=True)
+        start = False
+        action = np.clip(np.asarray(action, dtype=np.float32).reshape(-1), -1.0, 1.0)
+        obs, _, terminated, truncated, info = env.step(action)
+        x = info["state"]
+        rows["t"].append(info["time_s"])
+        rows["y"].append(x[outputs] - trim[outputs])
+        rows["ref"].append(info["reference"])
+        rows["cmd"].append(info["command"])
+        rows["a"].append(action)
+        rows["alpha"].append(x[2] - trim[2])
+        rows["qbar"].append(base._q_bar(x) if np.all(np.isfinite(x)) else np.nan)
+        rows["u"].append(info["u_applied"])
+        if terminated or truncated:
+            break
+    log = EpisodeLog(
+        t=np.asarray(rows["t"]),
+        y=np.nan_to_num(np.asarray(rows["y"]), nan=1e9, posinf=1e9, neginf=-1e9),
+        y_ref=np.asarray(rows["ref"]),
+        command=np.asarray(rows["cmd"]),
+        action=np.asarray(rows["a"]),
+        alpha_dev=np.nan_to_num(np.asarray(rows["alpha"]), nan=1.0),
+        q_bar=np.nan_to_num(np.asarray(rows["qbar"]), nan=0.0),
+        dt=base.control_dt,
+        terminated=bool(terminated),
+        termination=info["termination"],
+        fault_onsets=[f.onset_s for f in base.scenario.faults],
+    )
+    trace: dict[str, Any] = {}
+    if trace_every:
+        sl = slice(None, None, trace_every)
+        trace = {
+            "t": log.t[sl].tolist(),
+            "y": log.y[sl].tolist(),
+            "y_ref": log.y_ref[sl].tolist(),
+            "u": np.asarray(rows["u"])[sl].tolist(),
+            "fault_onsets": log.fault_onsets,
+        }
+    return log, trace
+
+
+#: Policy factories by name, filled by :mod:`train.policies` (imported lazily in workers).
+_POLICY_CACHE: dict[str, Any] = {}
+
+
+def _policy_for(job: Job, env: gym.Env) -> Any:
+    from train.policies import build_policy
+
+    key = json.dumps([job.policy, job.env_id, job.env_kwargs], sort_keys=True)
+    if key not in _POLICY_CACHE:
+        _POLICY_CACHE[key] = build_policy(job.policy, env)
+    return _POLICY_CACHE[key]
+
+
+def run_job(job: Job | dict[str, Any], trace_every: int = 0) -> dict[str, Any]:
+    """Run one job and return its per-episode record (plain data)."""
+    job = job if isinstance(job, Job) else Job(**job)
+    started = time.perf_counter()
+    env = gym.make(job.env_id, scenario=job.scenario, **job.env_kwargs)
+    policy = _policy_for(job, env)
+    log, trace = run_episode(env, policy, job.seed, trace_every=trace_every)
+    scenario = get_scenario(job.scenario)
+    record = {
+        "key": job.key,
+        "policy": job.policy,
+        "env_id": job.env_id,
+        "vehicle": env.unwrapped.vehicle.name,
+        "scenario": job.scenario,
+        "family": scenario.family,
+        "severity": scenario.severity,
+        "seed": job.seed,
+        "env_kwargs": job.env_kwargs,
+        "integral": env.unwrapped.integral_mode,
+        "steps": len(log.t),
+        "termination": log.termination,
+        **episode_metrics(log),
+        "package_version": hv_envs.__version__,
+        "git_revision": git_revision(),
+        "wall_s": time.perf_counter() - started,
+    }
+    if trace:
+        record["trace"] = trace
+    env.close()
+    return record
+
+
+def _run_local(jobs: list[Job], workers: int, trace_every: int) -> Iterator[dict[str, Any]]:
+    if workers <= 1:
+        for job in jobs:
+            yield run_job(job, trace_every)
+        return
+    with cf.ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(run_job, asdict(job), trace_every) for job in jobs]
+        for future in cf.as_completed(futures):
+            yield future.result()
+
+
+def _run_ray(jobs: list[Job], trace_every: int) -> Iterator[dict[str, Any]]:
+    try:
+        import ray
+    except ImportError as err:
+        raise ValueError('executor="ray" needs Ray: pip install "hv-ftc-bench[ray]"') from err
+    if not ray.is_initialized():
+        ray.init(ignore_reinit_error=True, include_dashboard=False, log_to_driver=False)
+    remote = ray.remote(run_job)
+    pending = [remote.remote(asdict(job), trace_every) for job in jobs]
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        yield ray.get(done[0])
+
+
+def evaluate(
+    jobs: Iterable[Job],
+    executor: str = "local",
+    workers: int | None = None,
+    trace_every: int = 0,
+    on_record: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run ``jobs`` and return their records, sorted by key (so runs compare equal).
+
+    Parameters
+    ----------
+    jobs : iterable of Job
+    executor : {"local", "ray", "serial"}
+        Local processes, a Ray cluster, or this process.
+    workers : int or None
+        Local processes (default: the number of CPUs).
+    trace_every : int
+        Keep every n-th step of each episode in ``record["trace"]`` (0: no trace).
+    on_record : callable or None
+        Called with each record as it completes (incremental writing, progress bars).
+    """
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor={executor!r} is not allowed; allowed: {EXECUTORS}")
+    jobs = list(jobs)
+    if executor == "ray":
+        stream = _run_ray(jobs, trace_every)
+    else:
+        n = 1 if executor == "serial" else (workers or os.cpu_count() or 1)
+        stream = _run_local(jobs, n, trace_every)
+    records = []
+    for record in stream:
+        records.append(record)
+        if on_record is not None:
+            on_record(record)
+    return sorted(records, key=lambda r: r["key"])

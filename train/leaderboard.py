@@ -1,0 +1,421 @@
+"""The main job: every baseline and every zoo agent on the standard scenario suite.
+
+    python -m train.leaderboard [--suite default|full|smoke] [--policy NAME ...] [--workers N]
+                                [--executor local|ray|serial] [--fresh]
+
+Writes ``LEADERBOARD.md`` (ranked tables), ``results/leaderboard/episodes.{csv,json}``
+(per-episode records with package version, env ids, seeds and git revision) and PNG plots
+(tracking responses with fault onsets; score against fault severity). Each finished episode
+is appended to ``runs/leaderboard/<suite>/episodes.jsonl`` at once, so an interrupted run
+started again finishes only the remaining episodes (``--fresh`` starts over).
+
+Add a policy with ``--policy module:factory`` (``factory(env)`` returns an object with SB3's
+``predict``) or ``--policy path/to/model.zip``; it gets its rows next to the built-ins.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import hv_envs
+from hv_envs.faults import SCENARIOS
+from hv_envs.metrics import DEPARTURE_SCORE, bootstrap_ci, cvar
+from hv_envs.models.vehicle import make_vehicle
+from train.evaluate import Job, evaluate
+from train.policies import BUILTIN, PolicySpec, policy_spec, zoo_specs
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: Env id per vehicle and fault target (nominal scenarios use the sensor id).
+ENV_FOR = {
+    ("crm_rigid", "sensor"): "HypersonicSensorFault-v0",
+    ("crm_rigid", "actuator"): "HypersonicActuatorFault-v0",
+    ("crm_flexible", "sensor"): "FlexibleHypersonicSensorFault-v0",
+    ("crm_flexible", "actuator"): "FlexibleHypersonicActuatorFault-v0",
+}
+
+_HELD_OUT = [
+    "sensor_bias_h_easy",
+    "sensor_bias_h_medium",
+    "sensor_bias_h_hard",
+    "sensor_drift_V_medium",
+    "sensor_frozen_h",
+    "actuator_stuck_elevator_medium",
+    "actuator_limit_elevator_easy",
+    "actuator_limit_elevator_medium",
+    "actuator_limit_elevator_hard",
+    "midflight_elevator_loss",
+    "combined",
+]
+
+
+@dataclass(frozen=True)
+class Suite:
+    """Scenarios per vehicle and the evaluation seeds."""
+
+    name: str
+    seeds: tuple[int, ...]
+    scenarios: dict[str, tuple[str, ...]]
+
+
+SUITES = {
+    "default": Suite(
+        "default",
+        (0, 1, 2),
+        {
+            "crm_rigid": (
+                "nominal",
+                "seed000_sensor_gain",
+                "seed000_sensor_gain_calm",
+                "seed001_sensor_gain",
+                "seed001_actuator_gain",
+                *_HELD_OUT,
+            ),
+            # seed 000 is a rigid-vehicle paper; its 500 s scenarios are left to --suite full here
+            "crm_flexible": ("nominal", "seed001_sensor_gain", "seed001_actuator_gain", *_HELD_OUT),
+        },
+    ),
+    "full": Suite(
+        "full",
+        tuple(range(10)),
+        {"crm_rigid": tuple(sorted(SCENARIOS)), "crm_flexible": tuple(sorted(SCENARIOS))},
+    ),
+    "smoke": Suite("smoke", (0,), {"crm_rigid": ("nominal", "sensor_bias_h_medium")}),
+}
+
+
+def _target(scenario: str) -> str:
+    faults = SCENARIOS[scenario].faults
+    return "actuator" if faults and all(f.target == "actuator" for f in faults) else "sensor"
+
+
+def build_jobs(suite: Suite, policies: list[str]) -> list[Job]:
+    """Every (policy, env, scenario, seed) of the suite that the policy can fly."""
+    jobs = []
+    for name in policies:
+        spec = policy_spec(name)
+        for vehicle, scenarios in suite.scenarios.items():
+            if vehicle not in spec.vehicles:
+                continue
+            for scenario in scenarios:
+                env_id = ENV_FOR[(vehicle, _target(scenario))]
+                if spec.env_ids is not None and env_id not in spec.env_ids:
+                    # a zoo agent flies every scenario of its vehicle, on the id it was trained on
+                    env_id = spec.env_ids[0]
+                jobs.extend(Job(name, env_id, scenario, seed, dict(spec.env_kwargs)) for seed in suite.seeds)
+    return jobs
+
+
+def default_policies() -> list[str]:
+    """Built-in baselines plus every zoo agent."""
+    return list(BUILTIN) + list(zoo_specs())
+
+
+# ---------------------------------------------------------------------------------- output
+
+
+def _fmt(x: float, digits: int = 3) -> str:
+    return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+def summarize(records: list[dict[str, Any]]) -> dict[tuple[str, str], dict[str, Any]]:
+    """Aggregate per (vehicle, policy): mean score with bootstrap CI, CVaR, departure rate, families."""
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for r in records:
+        groups[(r["vehicle"], r["policy"])].append(r)
+    out = {}
+    for key, rows in groups.items():
+        scores = np.array([r["score"] for r in rows])
+        families = {}
+        for family in ("nominal", "design", "held_out"):
+            fam = [r["score"] for r in rows if r["family"] == family]
+            families[family] = float(np.mean(fam)) if fam else float("nan")
+        out[key] = {
+            "episodes": len(rows),
+            "score": float(np.mean(scores)),
+            "ci": bootstrap_ci(scores),
+            "cvar": cvar(scores),
+            "departure_rate": float(np.mean([r["departed"] for r in rows])),
+            "effort": float(np.mean([r["effort"] for r in rows])),
+            "saturation": float(np.mean([r["saturation_fraction"] for r in rows])),
+            **families,
+        }
+    return out
+
+
+def write_markdown(records: list[dict[str, Any]], suite: Suite, path: Path, specs: dict[str, PolicySpec]) -> None:
+    """LEADERBOARD.md: one ranked table per vehicle, then score per scenario."""
+    summary = summarize(records)
+    lines = [
+        "# hv-ftc-bench leaderboard",
+        "",
+        f"Suite `{suite.name}`: seeds {list(suite.seeds)}; hv-ftc-bench {hv_envs.__version__}. Regenerate with "
+        f"`make leaderboard` (`python -m train.leaderboard --suite {suite.name}`).",
+        "",
+        "Score = mean over the episodes of (nMAE_h + nMAE_V) / 2, the mean absolute TRUE tracking error over "
+        "the commanded change; a departure counts as "
+        f"{DEPARTURE_SCORE:g} (1000 %), below any flown episode. Lower is better. 95 % CI: percentile bootstrap "
+        "of the mean; CVaR: mean of the worst 20 % of episodes. Integrators of every policy work on measured "
+        'errors (the env\'s default `integral="measured"`), so a sensor gain f on an output makes integral '
+        "action settle the true output at command / f.",
+        "",
+    ]
+    for vehicle in suite.scenarios:
+        rows = sorted((v for v in summary.items() if v[0][0] == vehicle), key=lambda kv: kv[1]["score"])
+        if not rows:
+            continue
+        lines += [
+            f"## {make_vehicle(vehicle).label}",
+            "",
+            "| rank | policy | score [95 % CI] | CVaR 20 % | departures | nominal | design faults | held-out faults "
+            "| effort | saturation |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for rank, ((_, policy), s) in enumerate(rows, 1):
+            lines.append(
+                f"| {rank} | `{policy}` | {_fmt(s['score'])} [{_fmt(s['ci'][0])}, {_fmt(s['ci'][1])}] | "
+                f"{_fmt(s['cvar'])} | {s['departure_rate']:.0%} of {s['episodes']} | {_fmt(s['nominal'])} | "
+                f"{_fmt(s['design'])} | {_fmt(s['held_out'])} | {_fmt(s['effort'])} | {_fmt(s['saturation'], 2)} |"
+            )
+        lines += ["", "Score per scenario (departed episodes / episodes in brackets when any):", ""]
+        policies = [p for (_, p), _ in rows]
+        lines.append("| scenario | " + " | ".join(f"`{p}`" for p in policies) + " |")
+        lines.append("|---|" + "---|" * len(policies))
+        for scenario in suite.scenarios[vehicle]:
+            cells = []
+            for p in policies:
+                sel = [r for r in records if r["vehicle"] == vehicle and r["policy"] == p and r["scenario"] == scenario]
+                if not sel:
+                    cells.append("")
+                    continue
+                dep = sum(r["departed"] for r in sel)
+                flown = [r["score"] for r in sel if not r["departed"]]
+                text = _fmt(float(np.mean(flown))) if flown else "departed"
+                cells.append(text + (f" ({dep}/{len(sel)})" if dep and flown else ""))
+            lines.append(f"| {scenario} | " + " | ".join(cells) + " |")
+        lines.append("")
+    lines += ["## Policies", ""]
+    for name in sorted({r["policy"] for r in records}):
+        lines.append(f"- `{name}`: {specs[name].description}")
+    lines += [
+        "",
+        "Plots: `results/leaderboard/tracking_*.png` (first seed, true h and V against the reference, fault "
+        "onsets dotted) and `results/leaderboard/severity_*.png` (score against the severity tier); per-episode "
+        "records with package version, env ids, seeds and git revision: `results/leaderboard/episodes.{csv,json}`.",
+        "",
+    ]
+    path.write_text("\n".join(lines))
+
+
+def write_records(records: list[dict[str, Any]], directory: Path) -> None:
+    """Per-episode CSV and JSON (traces left out)."""
+    directory.mkdir(parents=True, exist_ok=True)
+    flat = [{k: v for k, v in r.items() if k != "trace"} for r in records]
+    (directory / "episodes.json").write_text(json.dumps(flat, indent=1, sort_keys=True, default=str))
+    keys = sorted({k for r in flat for k in r} - {"key", "env_kwargs"})
+    with (directory / "episodes.csv").open("w", newline="") as handle:
+        writer = csv.DictWriter(
+            handle,
+            fieldnames=["policy", "env_id", "scenario", "seed"]
+            + [k for k in keys if k not in ("policy", "env_id", "scenario", "seed")]
+            + ["env_kwargs"],
+        )
+        writer.writeheader()
+        for r in flat:
+            writer.writerow({**{k: r.get(k) for k in keys}, "env_kwargs": json.dumps(r["env_kwargs"], sort_keys=True)})
+
+
+def write_plots(records: list[dict[str, Any]], suite: Suite, directory: Path) -> list[Path]:
+    """Tracking responses (seed = the suite's first) and score against severity tier."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    first_seed = suite.seeds[0]
+    for vehicle, scenarios in suite.scenarios.items():
+        for scenario in scenarios:
+            sel = [
+                r
+                for r in records
+                if r["vehicle"] == vehicle and r["scenario"] == scenario and r["seed"] == first_seed and "trace" in r
+            ]
+            if not sel:
+                continue
+            fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+            ref_drawn = False
+            for r in sorted(sel, key=lambda r: r["policy"]):
+                tr = r["trace"]
+                t, y, ref = np.array(tr["t"]), np.array(tr["y"]), np.array(tr["y_ref"])
+                label = r["policy"] + (" (departed)" if r["departed"] else "")
+                for j, ax in enumerate(axes):
+                    if not ref_drawn:
+                        ax.plot(t, ref[:, j], "k--", lw=1, label="reference")
+                    ax.plot(
+                        t,
+                        np.clip(y[:, j], -5 * np.max(np.abs(ref[:, j]) + 1), 5 * np.max(np.abs(ref[:, j]) + 1)),
+                        lw=1,
+                        label=label,
+                    )
+                ref_drawn = True
+                for onset in tr["fault_onsets"]:
+                    for ax in axes:
+                        ax.axvline(onset, color="r", ls=":", lw=0.8)
+            axes[0].set_ylabel("dh (ft)")
+            axes[1].set_ylabel("dV (ft/s)")
+            axes[1].set_xlabel("t (s)")
+            axes[0].set_title(f"{vehicle}: {scenario} (seed {first_seed})")
+            axes[0].legend(fontsize=6, loc="best")
+            fig.tight_layout()
+            path = directory / f"tracking_{vehicle}_{scenario}.png"
+            fig.savefig(path, dpi=80)
+            plt.close(fig)
+            written.append(path)
+        tiers = ("easy", "medium", "hard")
+        bases = sorted({SCENARIOS[s].name.rsplit("_", 1)[0] for s in scenarios if SCENARIOS[s].severity})
+        bases = [b for b in bases if all(f"{b}_{t}" in scenarios for t in tiers)]
+        if not bases:
+            continue
+        fig, axes = plt.subplots(1, len(bases), figsize=(5 * len(bases), 3.5), squeeze=False)
+        for ax, base in zip(axes[0], bases, strict=True):
+            for policy in sorted({r["policy"] for r in records if r["vehicle"] == vehicle}):
+                means = []
+                for tier in tiers:
+                    sc = [
+                        r["score"]
+                        for r in records
+                        if r["vehicle"] == vehicle and r["policy"] == policy and r["scenario"] == f"{base}_{tier}"
+                    ]
+                    means.append(np.mean(sc) if sc else np.nan)
+                ax.plot(tiers, means, marker="o", label=policy)
+            ax.set_yscale("log")
+            ax.set_title(base)
+            ax.set_ylabel("score (log)")
+        axes[0][0].legend(fontsize=6)
+        fig.tight_layout()
+        path = directory / f"severity_{vehicle}.png"
+        fig.savefig(path, dpi=80)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+# ---------------------------------------------------------------------------------- main
+
+
+def _load_done(path: Path) -> dict[str, dict[str, Any]]:
+    done = {}
+    if path.is_file():
+        for line in path.read_text().splitlines():
+            if line.strip():
+                try:
+                    record = json.loads(line)
+                except json.JSONDecodeError:  # a line cut by an interrupt
+                    continue
+                done[record["key"]] = record
+    return done
+
+
+def run(
+    suite_name: str = "default",
+    policies: list[str] | None = None,
+    executor: str = "local",
+    workers: int | None = None,
+    fresh: bool = False,
+    out_dir: Path | None = None,
+    markdown: Path | None = None,
+    progress: bool = True,
+    max_jobs: int | None = None,
+    state_dir: Path | None = None,
+) -> list[dict[str, Any]]:
+    """Run (or resume) a suite and write every output; return the records.
+
+    Outputs go to ``LEADERBOARD.md`` and ``results/leaderboard/`` for the default suite, and
+    to ``LEADERBOARD_<suite>.md`` and ``results/leaderboard_<suite>/`` otherwise. The
+    incremental store is ``runs/leaderboard/<suite>/episodes.jsonl`` (or ``state_dir``).
+    ``max_jobs`` stops after that many new episodes (used to test interruption).
+    """
+    if suite_name not in SUITES:
+        raise ValueError(f"suite={suite_name!r} is unknown; allowed: {sorted(SUITES)}")
+    suite = SUITES[suite_name]
+    policies = policies or default_policies()
+    specs = {name: policy_spec(name) for name in policies}
+    jobs = build_jobs(suite, policies)
+    state_dir = state_dir or ROOT / "runs" / "leaderboard" / suite_name
+    state_dir.mkdir(parents=True, exist_ok=True)
+    store = state_dir / "episodes.jsonl"
+    if fresh and store.exists():
+        store.unlink()
+    done = _load_done(store)
+    todo = [j for j in jobs if j.key not in done]
+    if max_jobs is not None:
+        todo = todo[:max_jobs]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(
+            total=len(jobs),
+            initial=len(jobs) - len([j for j in jobs if j.key not in done]),
+            unit="episode",
+            desc=f"leaderboard[{suite_name}]",
+        )
+
+    with store.open("a") as handle:
+
+        def on_record(record: dict[str, Any]) -> None:
+            handle.write(json.dumps(record, sort_keys=True, default=str) + "\n")
+            handle.flush()
+            done[record["key"]] = record
+            if bar is not None:
+                bar.update(1)
+
+        evaluate(todo, executor=executor, workers=workers, trace_every=10, on_record=on_record)
+    if bar is not None:
+        bar.close()
+    keys = {j.key for j in jobs}
+    records = sorted((r for k, r in done.items() if k in keys), key=lambda r: r["key"])
+    if len(records) < len(jobs):
+        return records  # interrupted on purpose (max_jobs): outputs are written by the run that completes
+    suffix = "" if suite_name == "default" else f"_{suite_name}"
+    out_dir = out_dir or ROOT / "results" / f"leaderboard{suffix}"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_records(records, out_dir)
+    write_plots(records, suite, out_dir)
+    write_markdown(records, suite, markdown or ROOT / f"LEADERBOARD{suffix}.md", specs)
+    return records
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--suite", default="default", choices=sorted(SUITES))
+    parser.add_argument("--policy", action="append", help="policy name (repeat); default: all built-ins and zoo")
+    parser.add_argument("--executor", default="local", choices=["local", "ray", "serial"])
+    parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--fresh", action="store_true", help="ignore episodes recorded by an earlier run")
+    parser.add_argument("--out-dir", type=Path, default=None)
+    parser.add_argument("--markdown", type=Path, default=None)
+    args = parser.parse_args(argv)
+    started = time.perf_counter()
+    policies = args.policy
+    if policies:
+        policies = list(dict.fromkeys(default_policies() + policies)) if "all" in policies else policies
+        policies = [p for p in policies if p != "all"]
+    records = run(args.suite, policies, args.executor, args.workers, args.fresh, args.out_dir, args.markdown)
+    print(f"{len(records)} episodes, wall time {time.perf_counter() - started:.1f} s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,203 @@
+"""Every policy the leaderboard knows: built-in baselines, zoo agents, and user policies.
+
+A policy is named by one string:
+
+* a built-in name (``"observer_ftc"``, ``"lqr_integral"``, ...; :data:`BUILTIN`),
+* ``"zoo/<dir>"`` for a trained agent in ``train/zoo/<dir>/`` (model.zip + card.json),
+* ``"module:callable"`` for a user factory ``callable(env) -> policy with predict``,
+* a path ending in ``.zip`` for any stable-baselines3 model (algorithm read from the file).
+
+Each spec says which env kwargs the policy needs (for instance ``observation="full"``) and
+which vehicles it supports, so the suite builds the right env for it.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["BUILTIN", "ZOO_DIR", "PolicySpec", "ZooAgent", "build_policy", "policy_spec", "zoo_specs"]
+
+ZOO_DIR = Path(__file__).resolve().parent / "zoo"
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """How to build a policy and where it can fly."""
+
+    name: str
+    description: str
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    vehicles: tuple[str, ...] = ("crm_rigid", "crm_flexible")
+    kind: str = "classical"
+    env_ids: tuple[str, ...] | None = None  # restrict to these ids (zoo agents: their training id)
+
+
+def _observer_ftc(env: Any, f_design: tuple[float, float], feedforward: bool, name: str) -> Any:
+    from baselines.observer_ftc import ObserverFTCPolicy, design_observer_ftc
+
+    return ObserverFTCPolicy(env, design_observer_ftc(env, f_design=f_design), feedforward=feedforward, name=name)
+
+
+def _lqr(env: Any) -> Any:
+    from baselines.lqr import LQRIntegralPolicy
+
+    return LQRIntegralPolicy(env)
+
+
+_FACTORIES = {
+    "observer_ftc": lambda env: _observer_ftc(env, (0.5, 0.5), False, "observer_ftc"),
+    "observer_ftc_ff": lambda env: _observer_ftc(env, (0.5, 0.5), True, "observer_ftc_ff"),
+    "observer_nominal": lambda env: _observer_ftc(env, (1.0, 1.0), False, "observer_nominal"),
+    "lqr_integral": _lqr,
+}
+
+#: Built-in classical policies.
+BUILTIN: dict[str, PolicySpec] = {
+    "observer_ftc": PolicySpec(
+        "observer_ftc",
+        "Seed 000 observer-based FTC designed at F = diag(0.5, 0.5): Theorem 2 infeasible on this vehicle; "
+        "fault-aware observer, K = LQR, L from Theorem 1 with block-diagonal P (certified)",
+        {"observation": "outputs"},
+        ("crm_rigid",),
+    ),
+    "observer_ftc_ff": PolicySpec(
+        "observer_ftc_ff",
+        "observer_ftc plus the model-following feedforward Nm delta - Km xm (not in seed 000)",
+        {"observation": "outputs"},
+        ("crm_rigid",),
+    ),
+    "observer_nominal": PolicySpec(
+        "observer_nominal",
+        "The same observer-based design for F = I (fault-free), seed 000's comparison",
+        {"observation": "outputs"},
+        ("crm_rigid",),
+    ),
+    "lqr_integral": PolicySpec(
+        "lqr_integral",
+        "LQR with integral action on the fault-free linearization, full state measured",
+        {"observation": "full"},
+        ("crm_rigid", "crm_flexible"),
+    ),
+}
+
+
+def register_builtin(spec: PolicySpec, factory: Any) -> None:
+    """Add a built-in policy (used by the fuzzy baseline module)."""
+    BUILTIN[spec.name] = spec
+    _FACTORIES[spec.name] = factory
+
+
+def zoo_specs() -> dict[str, PolicySpec]:
+    """Specs of the trained agents in :data:`ZOO_DIR` (one per directory with a card.json)."""
+    out = {}
+    if not ZOO_DIR.is_dir():
+        return out
+    for card_path in sorted(ZOO_DIR.glob("*/card.json")):
+        card = json.loads(card_path.read_text())
+        name = f"zoo/{card_path.parent.name}"
+        out[name] = PolicySpec(
+            name,
+            card.get("description", f"{card['algo'].upper()} agent"),
+            dict(card.get("env_kwargs", {})),
+            (card["vehicle"],),
+            kind="rl",
+            env_ids=(card["env_id"],),
+        )
+    return out
+
+
+def policy_spec(name: str) -> PolicySpec:
+    """The spec of a policy name (built-in, zoo, module:callable or .zip path).
+
+    Raises
+    ------
+    ValueError
+        If the name is none of those, or the path does not exist.
+    """
+    if name in BUILTIN:
+        return BUILTIN[name]
+    zoo = zoo_specs()
+    if name in zoo:
+        return zoo[name]
+    if name.endswith(".zip"):
+        path = Path(name)
+        if not path.is_file():
+            raise ValueError(f"policy {name!r}: no such SB3 model file")
+        card_path = path.with_name("card.json")
+        card = json.loads(card_path.read_text()) if card_path.is_file() else {}
+        return PolicySpec(name, f"SB3 model {path.name}", dict(card.get("env_kwargs", {})), kind="rl")
+    if ":" in name:
+        module, _, attr = name.partition(":")
+        try:
+            factory = getattr(importlib.import_module(module), attr)
+        except (ImportError, AttributeError) as err:
+            raise ValueError(f"policy {name!r}: cannot import {attr!r} from {module!r} ({err})") from err
+        return PolicySpec(
+            name,
+            getattr(factory, "__doc__", None) or name,
+            dict(getattr(factory, "env_kwargs", {})),
+            tuple(getattr(factory, "vehicles", ("crm_rigid", "crm_flexible"))),
+            kind="user",
+        )
+    allowed = sorted(BUILTIN) + sorted(zoo)
+    raise ValueError(f"policy {name!r} is unknown; built-in and zoo policies: {allowed}, or module:callable, or a .zip")
+
+
+class ZooAgent:
+    """An SB3 model with its saved observation normalization, behind the shared ``predict``."""
+
+    def __init__(self, model_path: Path, algo: str | None = None) -> None:
+        import stable_baselines3 as sb3
+
+        algo = algo or _algo_from_zip(model_path)
+        cls = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo.lower()]
+        self.model = cls.load(str(model_path), device="cpu")
+        self.name = model_path.parent.name
+        stats = model_path.with_name("obs_normalization.json")
+        if stats.is_file():
+            data = json.loads(stats.read_text())
+            self._mean = np.asarray(data["mean"])
+            self._std = np.sqrt(np.asarray(data["var"]) + data["epsilon"])
+            self._clip = data["clip_obs"]
+        else:
+            self._mean = None
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = np.asarray(observation, dtype=np.float32)
+        if self._mean is not None:
+            obs = np.clip((obs - self._mean) / self._std, -self._clip, self._clip).astype(np.float32)
+        return self.model.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
+
+
+def _algo_from_zip(path: Path) -> str:
+    with zipfile.ZipFile(path) as archive:
+        data = json.loads(archive.read("data").decode())
+    policy_class = json.dumps(data.get("policy_class", {}))
+    for algo in ("sac", "td3"):
+        if f"stable_baselines3.{algo}." in policy_class:
+            return algo
+    if "ActorCriticPolicy" in policy_class:  # PPO's policies live in stable_baselines3.common
+        return "ppo"
+    raise ValueError(f"cannot tell the algorithm of {path}; pass it in card.json as 'algo'")
+
+
+def build_policy(name: str, env: Any) -> Any:
+    """Build the named policy for ``env`` (designs are computed from the env's own model)."""
+    if name in _FACTORIES:
+        return _FACTORIES[name](env)
+    if name.startswith("zoo/"):
+        directory = ZOO_DIR / name.removeprefix("zoo/")
+        card = json.loads((directory / "card.json").read_text())
+        return ZooAgent(directory / "model.zip", card["algo"])
+    if name.endswith(".zip"):
+        return ZooAgent(Path(name))
+    policy_spec(name)  # validates
+    module, _, attr = name.partition(":")
+    return getattr(importlib.import_module(module), attr)(env)
