@@ -45,6 +45,12 @@ def _observer_ftc(env: Any, f_design: tuple[float, float], feedforward: bool, na
     return ObserverFTCPolicy(env, design_observer_ftc(env, f_design=f_design), feedforward=feedforward, name=name)
 
 
+def _fuzzy(env: Any, case: str, name: str) -> Any:
+    from baselines.fuzzy.policy import FuzzyPDCPolicy, cached_design
+
+    return FuzzyPDCPolicy(env, cached_design(env, case), name=name)
+
+
 def _lqr(env: Any) -> Any:
     from baselines.lqr import LQRIntegralPolicy
 
@@ -56,6 +62,8 @@ _FACTORIES = {
     "observer_ftc_ff": lambda env: _observer_ftc(env, (0.5, 0.5), True, "observer_ftc_ff"),
     "observer_nominal": lambda env: _observer_ftc(env, (1.0, 1.0), False, "observer_nominal"),
     "lqr_integral": _lqr,
+    "fuzzy_reliable_actuator": lambda env: _fuzzy(env, "actuator", "fuzzy_reliable_actuator"),
+    "fuzzy_nominal": lambda env: _fuzzy(env, "nominal", "fuzzy_nominal"),
 }
 
 #: Built-in classical policies.
@@ -78,6 +86,19 @@ BUILTIN: dict[str, PolicySpec] = {
         "The same observer-based design for F = I (fault-free), seed 000's comparison",
         {"observation": "outputs"},
         ("crm_rigid",),
+    ),
+    "fuzzy_reliable_actuator": PolicySpec(
+        "fuzzy_reliable_actuator",
+        "Seed 001 T-S fuzzy reliable PDC controller, Theorem 1 (actuator factors in [0.6, 1], rho = 2, "
+        "Omega = 1e-4 I); Theorem 2 (sensor faults) is infeasible on this vehicle",
+        {"observation": "full"},
+        ("crm_rigid", "crm_flexible"),
+    ),
+    "fuzzy_nominal": PolicySpec(
+        "fuzzy_nominal",
+        "Seed 001 nominal fuzzy PDC controller (Theorem 1 with F_a = I), the comparison seed 001 makes",
+        {"observation": "full"},
+        ("crm_rigid", "crm_flexible"),
     ),
     "lqr_integral": PolicySpec(
         "lqr_integral",

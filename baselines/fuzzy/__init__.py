@@ -1,0 +1,1 @@
+"""Seed 001: T-S fuzzy model of the vehicle and fuzzy reliable (PDC) controllers."""

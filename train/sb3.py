@@ -1,0 +1,293 @@
+"""Train a stable-baselines3 agent on a hv_envs id.
+
+    python -m train.sb3 --algo {ppo,sac,td3} --env <id> [--timesteps N] [--seed S]
+                        [--env-kwargs '{"observation": "full"}'] [--config FILE] [--out DIR] [--resume]
+
+Hyper-parameters come from ``train/hyperparams/<algo>.yml`` (rl-zoo format, keyed by env id)
+unless ``--config`` names another file. Training envs are vectorized (``n_envs``), each seeded
+``seed + rank``, wrapped in :class:`~train.training_env.TrainingDistribution` (faults over the
+design bounds, randomized commands) and ``Monitor``; observations (and, for PPO, rewards) are
+normalized by ``VecNormalize``, whose statistics are saved with the model. The run directory
+holds TensorBoard and CSV logs, periodic checkpoints, evaluations on a held-out fault set, the
+final ``model.zip``, ``obs_normalization.json``, ``vecnormalize.pkl`` and ``config.json`` (the
+resolved arguments, hyper-parameters, package version and git revision). Ctrl-C saves the
+model; ``--resume`` continues from the latest checkpoint with the step count preserved.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import yaml
+
+import hv_envs
+from train.evaluate import git_revision
+
+__all__ = ["TrainArgs", "main", "make_vec_env", "train"]
+
+HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
+ALGOS = ("ppo", "sac", "td3")
+HELD_OUT_EVAL = ("sensor_bias_h_medium", "actuator_limit_elevator_medium")
+
+
+@dataclass
+class TrainArgs:
+    """Arguments of one training run."""
+
+    algo: str = "ppo"
+    """Algorithm: ppo, sac or td3."""
+    env: str = "HypersonicSensorFault-v0"
+    """Registered hv_envs id."""
+    timesteps: int | None = None
+    """Total environment steps (default: n_timesteps of the hyper-parameter file)."""
+    seed: int = 0
+    """Seed of the agent, of torch/numpy and (plus the rank) of every training env."""
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    """Extra gym.make kwargs (merged over the hyper-parameter file's env_kwargs)."""
+    config: str | None = None
+    """Hyper-parameter file (rl-zoo format); default train/hyperparams/<algo>.yml."""
+    out: str | None = None
+    """Run directory; default runs/sb3/<algo>_<env>_s<seed>."""
+    resume: bool = False
+    """Continue from the latest checkpoint in the run directory."""
+    eval_freq: int = 10_000
+    """Evaluate on the held-out fault set every this many steps (0: never)."""
+    checkpoint_freq: int = 20_000
+    """Checkpoint every this many steps."""
+    progress_bar: bool = True
+    """Show a progress bar."""
+
+
+def _target(env_id: str) -> str:
+    return "actuator" if "Actuator" in env_id else "sensor"
+
+
+def load_hyperparams(args: TrainArgs) -> dict[str, Any]:
+    """The hyper-parameters of ``args.env`` from the rl-zoo file (a copy, keys as in rl-zoo)."""
+    path = Path(args.config) if args.config else HYPERPARAMS_DIR / f"{args.algo}.yml"
+    table = yaml.safe_load(path.read_text())
+    if args.env not in table:
+        raise ValueError(f"{path} has no entry for env {args.env!r}; it has {sorted(table)}")
+    return dict(table[args.env])
+
+
+def default_env_kwargs(env_id: str) -> dict[str, Any]:
+    """The zoo agents' gym.make kwargs from ``train/hyperparams/env_kwargs.yml``."""
+    table = yaml.safe_load((HYPERPARAMS_DIR / "env_kwargs.yml").read_text())
+    return dict(table.get(env_id, {}))
+
+
+def _eval_kwarg(value: Any) -> Any:
+    """rl-zoo writes some values as Python expressions in strings (``"dict(net_arch=[64])"``)."""
+    if isinstance(value, str) and value.startswith("lin_"):
+        start = float(value.removeprefix("lin_"))
+        return lambda progress: progress * start
+    if isinstance(value, str) and value.startswith(("dict(", "[", "{")):
+        return eval(value, {"dict": dict, "True": True, "False": False})  # noqa: S307  (rl-zoo's convention)
+    return value
+
+
+def _wrappers(spec: list[dict[str, dict[str, Any]]] | None) -> list[tuple[type, dict[str, Any]]]:
+    """rl-zoo's ``env_wrapper`` list: ``[{"module.Class": {kwargs}}, ...]``."""
+    import importlib
+
+    out = []
+    for item in spec or []:
+        ((path, kwargs),) = item.items()
+        module, _, name = path.rpartition(".")
+        out.append((getattr(importlib.import_module(module), name), dict(kwargs or {})))
+    return out
+
+
+def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict[str, Any], wrappers: list):
+    """``n_envs`` training envs in a ``DummyVecEnv``, env ``i`` seeded ``seed + i``.
+
+    Each env is ``gym.make(env_id, **env_kwargs)``, then ``Monitor``, then the rl-zoo
+    ``env_wrapper`` list (as rl-zoo orders them).
+    """
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    def factory(rank: int):
+        def make() -> gym.Env:
+            env = Monitor(gym.make(env_id, **env_kwargs))
+            for cls, kwargs in wrappers:
+                env = cls(env, **kwargs)
+            env.reset(seed=seed + rank)
+            return env
+
+        return make
+
+    vec = DummyVecEnv([factory(i) for i in range(n_envs)])
+    vec.seed(seed)
+    return vec
+
+
+def train(args: TrainArgs) -> Path:
+    """Run one training; return the run directory."""
+    import stable_baselines3 as sb3
+    import torch
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    if args.algo not in ALGOS:
+        raise ValueError(f"algo={args.algo!r} is not allowed; allowed: {ALGOS}")
+    if args.env not in hv_envs.ENV_IDS:
+        raise ValueError(f"env={args.env!r} is not a hv_envs id; allowed: {sorted(hv_envs.ENV_IDS)}")
+    hp = load_hyperparams(args)
+    raw_hp = dict(hp)
+    n_timesteps = int(args.timesteps or hp.pop("n_timesteps", 100_000))
+    hp.pop("n_timesteps", None)
+    n_envs = int(hp.pop("n_envs", 1))
+    normalize = _eval_kwarg(hp.pop("normalize", False))
+    wrappers = _wrappers(hp.pop("env_wrapper", None))
+    noise_type, noise_std = hp.pop("noise_type", None), float(hp.pop("noise_std", 0.1))
+    env_kwargs = {**default_env_kwargs(args.env), **args.env_kwargs}
+    policy = hp.pop("policy", "MlpPolicy")
+    algo_kwargs = {k: _eval_kwarg(v) for k, v in hp.items()}
+    if noise_type == "normal":
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        algo_kwargs["action_noise"] = NormalActionNoise(np.zeros(2), noise_std * np.ones(2))
+    out = Path(args.out or Path("runs") / "sb3" / f"{args.algo}_{args.env}_s{args.seed}")
+    out.mkdir(parents=True, exist_ok=True)
+
+    set_random_seed(args.seed)
+    torch.set_num_threads(1)
+    venv = make_vec_env(args.env, n_envs, args.seed, env_kwargs, wrappers)
+    normalize_kwargs = normalize if isinstance(normalize, dict) else ({} if normalize else None)
+    checkpoints = sorted(out.glob("checkpoints/model_*_steps.zip"), key=lambda p: int(p.stem.split("_")[-2]))
+    cls = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[args.algo]
+    if args.resume and checkpoints:
+        latest = checkpoints[-1]
+        steps = latest.stem.split("_")[-2]
+        venv = VecNormalize.load(str(out / "checkpoints" / f"model_vecnormalize_{steps}_steps.pkl"), venv)
+        model = cls.load(str(latest), env=venv, device="cpu")
+    else:
+        if normalize_kwargs is not None:
+            venv = VecNormalize(venv, gamma=algo_kwargs.get("gamma", 0.99), **normalize_kwargs)
+        model = cls(policy, venv, seed=args.seed, device="cpu", verbose=0, **algo_kwargs)
+    formats = ["csv"]
+    try:
+        import tensorboard  # noqa: F401
+
+        formats.append("tensorboard")
+    except ImportError:
+        pass
+    model.set_logger(configure(str(out / "logs"), formats))
+
+    eval_env = None
+    callbacks = [
+        CheckpointCallback(
+            max(args.checkpoint_freq // n_envs, 1),
+            str(out / "checkpoints"),
+            name_prefix="model",
+            save_vecnormalize=True,
+        )
+    ]
+    if args.eval_freq:
+        scenario = HELD_OUT_EVAL[1] if _target(args.env) == "actuator" else HELD_OUT_EVAL[0]
+        eval_env = DummyVecEnv(
+            [lambda: Monitor(gym.make(args.env, scenario=scenario, **{**env_kwargs, "episode_s": 60.0}))]
+        )
+        if isinstance(venv, VecNormalize):
+            eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
+            eval_env.obs_rms = venv.obs_rms
+        callbacks.append(
+            EvalCallback(
+                eval_env,
+                eval_freq=max(args.eval_freq // n_envs, 1),
+                n_eval_episodes=1,
+                log_path=str(out / "eval"),
+                deterministic=True,
+                verbose=0,
+            )
+        )
+    config = {
+        "args": asdict(args),
+        "hyperparams": raw_hp,
+        "n_timesteps": n_timesteps,
+        "env_kwargs": env_kwargs,
+        "package_version": hv_envs.__version__,
+        "git_revision": git_revision(),
+    }
+    (out / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
+    started = time.perf_counter()
+    try:
+        remaining = max(n_timesteps - model.num_timesteps, 0)
+        model.learn(
+            remaining,
+            callback=CallbackList(callbacks),
+            reset_num_timesteps=not args.resume,
+            progress_bar=args.progress_bar,
+        )
+    except KeyboardInterrupt:
+        print(f"interrupted at {model.num_timesteps} steps; saving")
+    finally:
+        wall = time.perf_counter() - started
+        model.save(out / "model.zip")
+        if isinstance(model.get_env(), VecNormalize):
+            vn = model.get_env()
+            vn.save(str(out / "vecnormalize.pkl"))
+            (out / "obs_normalization.json").write_text(
+                json.dumps(
+                    {
+                        "mean": vn.obs_rms.mean.tolist(),
+                        "var": vn.obs_rms.var.tolist(),
+                        "epsilon": vn.epsilon,
+                        "clip_obs": vn.clip_obs,
+                    }
+                )
+            )
+        config["num_timesteps"] = int(model.num_timesteps)
+        config["wall_time_s"] = wall
+        (out / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    defaults = TrainArgs()
+    parser.add_argument("--algo", default=defaults.algo, choices=ALGOS)
+    parser.add_argument("--env", default=defaults.env)
+    parser.add_argument("--timesteps", type=int, default=None)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--env-kwargs", type=json.loads, default={})
+    parser.add_argument("--config", default=None)
+    parser.add_argument("--out", default=None)
+    parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--eval-freq", type=int, default=defaults.eval_freq)
+    parser.add_argument("--checkpoint-freq", type=int, default=defaults.checkpoint_freq)
+    parser.add_argument("--no-progress-bar", action="store_true")
+    a = parser.parse_args(argv)
+    out = train(
+        TrainArgs(
+            a.algo,
+            a.env,
+            a.timesteps,
+            a.seed,
+            a.env_kwargs,
+            a.config,
+            a.out,
+            a.resume,
+            a.eval_freq,
+            a.checkpoint_freq,
+            not a.no_progress_bar,
+        )
+    )
+    print(f"saved to {out}")
+
+
+if __name__ == "__main__":
+    main()
