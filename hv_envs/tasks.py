@@ -16,7 +16,14 @@ from typing import Any
 import numpy as np
 from scipy.linalg import expm
 
-__all__ = ["DISTURBANCE_PRESETS", "Command", "Disturbance", "Prefilter", "disturbance_derivative"]
+__all__ = [
+    "DISTURBANCE_PRESETS",
+    "Command",
+    "Disturbance",
+    "Prefilter",
+    "disturbance_args",
+    "disturbance_derivative",
+]
 
 
 def _finite(name: str, value: float) -> float:
@@ -128,27 +135,37 @@ class Prefilter:
         block[:2, :2] = a
         block[:2, 2:] = b
         phi = expm(block * dt)
-        self._ad = phi[:2, :2]
-        self._bd = phi[:2, 2]
-        self.state = np.zeros((2, 2))  # rows: channel (h, V); columns: (y, y_dot)
+        # scalars: this runs every env step, where numpy's per-call overhead dominates 2x2 algebra
+        (self._a00, self._a01), (self._a10, self._a11) = phi[:2, :2].tolist()
+        self._b0, self._b1 = phi[:2, 2].tolist()
+        self.reset()
 
     def reset(self) -> None:
         """Start from rest at zero deviation (the vehicle starts at trim)."""
-        self.state[:] = 0.0
+        self.y = (0.0, 0.0)  # reference per channel (h, V)
+        self.y_dot = (0.0, 0.0)
 
     def step(self, level: np.ndarray) -> None:
         """Advance one control period with the command ``level`` (shape (2,)) held."""
-        self.state = self.state @ self._ad.T + np.outer(level, self._bd)
+        (r_h, r_v), (y_h, y_v), (d_h, d_v) = level, self.y, self.y_dot
+        self.y = (
+            self._a00 * y_h + self._a01 * d_h + self._b0 * r_h,
+            self._a00 * y_v + self._a01 * d_v + self._b0 * r_v,
+        )
+        self.y_dot = (
+            self._a10 * y_h + self._a11 * d_h + self._b1 * r_h,
+            self._a10 * y_v + self._a11 * d_v + self._b1 * r_v,
+        )
 
     @property
     def reference(self) -> np.ndarray:
         """Current reference deviation ``[dh_ref ft, dV_ref ft/s]``."""
-        return self.state[:, 0].copy()
+        return np.array(self.y)
 
     @property
     def reference_rate(self) -> np.ndarray:
         """Current reference rate ``[ft/s, ft/s^2]``."""
-        return self.state[:, 1].copy()
+        return np.array(self.y_dot)
 
 
 DISTURBANCE_KINDS = ("none", "seed000", "gust")
@@ -208,24 +225,27 @@ class Disturbance:
 #: Gust amplitude at ``scale = 1``, ft/s (about 0.22 deg of alpha at V = 7700 ft/s).
 GUST_AMPLITUDE_FTPS = 30.0
 
-_SEED000_AMPLITUDES = np.array([2.0, 3.0, 0.3, 0.3, 0.5])
+
+def disturbance_args(d: Disturbance, v_trim: float) -> np.ndarray:
+    """The disturbance as the compiled integrator takes it: ``[code, scale, deg, start, length, v_trim]``."""
+    from hv_envs.models.kernels import DISTURBANCE_CODES
+
+    return np.array(
+        [DISTURBANCE_CODES[d.kind] if d.active else 0, d.scale, float(d.angles_in_deg), d.start_s, d.length_s, v_trim]
+    )
 
 
 def disturbance_derivative(d: Disturbance, t: float, v_trim: float, n_states: int) -> np.ndarray:
     """The disturbance's contribution to ``xdot`` at time ``t``, shape ``(n_states,)``.
 
-    Acts on the five rigid states; elastic states (if any) get zero.
+    Acts on the five rigid states; elastic states (if any) get zero. Evaluated by the same
+    compiled function the integrator uses (:func:`hv_envs.models.kernels.disturbance_into`).
     """
+    from hv_envs.models.kernels import disturbance_into
+
     out = np.zeros(n_states)
-    if d.kind == "seed000":
-        out[:5] = d.scale * _SEED000_AMPLITUDES * np.array([math.sin(t), math.cos(t), *(3 * [math.sin(t)])])
-        if d.angles_in_deg:
-            out[2:5] *= math.pi / 180.0
-    elif d.kind == "gust" and d.start_s <= t <= d.start_s + d.length_s:
-        w_rate = (
-            d.scale * GUST_AMPLITUDE_FTPS * math.pi / d.length_s * math.sin(2 * math.pi * (t - d.start_s) / d.length_s)
-        )
-        out[2] = w_rate / v_trim
+    args = disturbance_args(d, v_trim)
+    disturbance_into(int(args[0]), args[1], bool(args[2]), args[3], args[4], t, v_trim, out)
     return out
 
 

@@ -12,10 +12,17 @@ import numpy as np
 from gymnasium import spaces
 
 from hv_envs.faults import Fault, FaultSpec, Scenario, build_fault, get_scenario
-from hv_envs.models import LinearModel, TrimPoint, Vehicle, make_vehicle, rk4_step
+from hv_envs.models import LinearModel, TrimPoint, Vehicle, kernels, make_vehicle, rk4_step
 from hv_envs.models.crm import RigidState
 from hv_envs.models.vehicle import CRM_TRIM_H_FT, CRM_TRIM_V_FTPS
-from hv_envs.tasks import DISTURBANCE_PRESETS, Command, Disturbance, Prefilter, disturbance_derivative
+from hv_envs.tasks import (
+    DISTURBANCE_PRESETS,
+    Command,
+    Disturbance,
+    Prefilter,
+    disturbance_args,
+    disturbance_derivative,
+)
 
 __all__ = ["Envelope", "HypersonicEnv", "RewardWeights"]
 
@@ -258,8 +265,10 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
         self.action_half_range = np.array(
             [_positive("phi_range", phi_range), math.radians(_positive("delta_e_range_deg", delta_e_range_deg))]
         )
-        self._u_lower = np.asarray(self.vehicle.input_lower)
-        self._u_upper = np.asarray(self.vehicle.input_upper)
+        self._packed = self.vehicle.params.packed
+        self._u_trim = tuple(float(v) for v in self.trim_point.u)
+        self._half_range = tuple(float(v) for v in self.action_half_range)
+        self._u_limits = (tuple(self.vehicle.input_lower), tuple(self.vehicle.input_upper))
 
         self._base = self._resolve(scenario, faults, command, disturbance, episode_s)
         self._episode = self._base
@@ -268,8 +277,16 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
         self._measured_idx = (
             np.asarray(self.vehicle.output_states) if observation == "outputs" else np.arange(self.vehicle.n_states)
         )
+        # h, V (outputs) or every state: contiguous from 0 for every vehicle here, so a slice
+        first, count = int(self._measured_idx[0]), len(self._measured_idx)
+        if not np.array_equal(self._measured_idx, np.arange(first, first + count)):
+            raise ValueError(f"measured states must be contiguous, got {self._measured_idx}")
+        self._measured_slice = slice(first, first + count)
         self._output_idx = np.asarray(self.vehicle.output_states)
         self._output_scales = scales[self._output_idx]
+        self._output_idx_list = tuple(int(i) for i in self._output_idx)
+        self._output_trim = tuple(float(self.trim_point.x[i]) for i in self._output_idx)
+        self._output_scale_list = tuple(float(v) for v in self._output_scales)
         blocks = [(f"meas_{self.vehicle.state_names[i]}", scales[i]) for i in self._measured_idx]
         blocks += [(f"ref_{self.vehicle.state_names[i]}", scales[i]) for i in self._output_idx]
         blocks += [(f"err_{self.vehicle.state_names[i]}", scales[i]) for i in self._output_idx]
@@ -281,6 +298,8 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
             blocks += [(f"last_action_{n}", 1.0) for n in self.vehicle.input_names]
         self.observation_names = tuple(name for name, _ in blocks)
         self._obs_scales = np.array([s for _, s in blocks])
+        self._obs_inv_scales = 1.0 / self._obs_scales
+        self._obs_buffer = np.zeros(len(blocks))
         self._measured_scales = scales[self._measured_idx]
         self.observation_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (len(blocks),), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (len(self.vehicle.input_names),), np.float32)
@@ -398,16 +417,19 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
         self._sensor_faults = [f for f in self._faults if f.spec.target == "sensor"]
         self._actuator_faults = [f for f in self._faults if f.spec.target == "actuator"]
         self._levels = ep.command.levels(np.random.default_rng(command_root))
-        self._level_times = np.asarray(ep.command.times_s)
+        self._level_times = tuple(ep.command.times_s)
+        self._level_index = 0
+        self._zero_level = np.zeros(2)
         self._prefilter = Prefilter(ep.command.zeta, ep.command.omega_n, self.control_dt)
         self._disturbance = ep.disturbance if ep.disturbance.active else None
+        self._dist_args = disturbance_args(ep.disturbance, float(self.trim_point.x[RigidState.V]))
         self._max_steps = max(1, round(ep.duration_s / self.control_dt))
 
         self._x = self.trim_point.x.copy()
         self._t = 0.0
         self._step_count = 0
         self._integral = np.zeros(len(self._output_idx))
-        self._last_action = np.zeros(self.action_space.shape, dtype=np.float32)
+        self._last_action = (0.0, 0.0)
         self._u_cmd = self.trim_point.u.copy()
         self._u_applied = self.trim_point.u.copy()
         self._level = self._level_at(0.0)
@@ -421,25 +443,34 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
         return obs, self._info(terms, None)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
-        a = np.asarray(action, dtype=float).reshape(-1)
-        if a.shape != self.action_space.shape or not np.all(np.isfinite(a)):
-            raise ValueError(
-                f"action must be a finite array of shape {self.action_space.shape}, got {np.asarray(action)!r}"
-            )
-        a = np.clip(a, -1.0, 1.0)
+        a = np.asarray(action, dtype=float)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action must be a finite array of shape {self.action_space.shape}, got {a!r}")
+        a0, a1 = a.tolist()
+        if not (math.isfinite(a0) and math.isfinite(a1)):
+            raise ValueError(f"action must be a finite array of shape {self.action_space.shape}, got {a!r}")
+        # clipping to [-1, 1] is documented; scalar arithmetic keeps this hot path cheap
+        a0 = -1.0 if a0 < -1.0 else 1.0 if a0 > 1.0 else a0
+        a1 = -1.0 if a1 < -1.0 else 1.0 if a1 > 1.0 else a1
         t0 = self._t
-        u_cmd = self.trim_point.u + a * self.action_half_range
-        u = u_cmd.copy()
+        (u0, u1), (r0, r1) = self._u_trim, self._half_range
+        cmd = [u0 + a0 * r0, u1 + a1 * r1]
+        applied = list(cmd)
         for fault in self._actuator_faults:
-            u[fault.index] = fault.apply(t0, u[fault.index])
-        np.clip(u, self._u_lower, self._u_upper, out=u)
-        self._u_cmd, self._u_applied = u_cmd, u
+            applied[fault.index] = fault.apply(t0, applied[fault.index])
+        (lo0, lo1), (hi0, hi1) = self._u_limits
+        applied[0] = lo0 if applied[0] < lo0 else hi0 if applied[0] > hi0 else applied[0]
+        applied[1] = lo1 if applied[1] < lo1 else hi1 if applied[1] > hi1 else applied[1]
+        self._u_cmd = np.array(cmd)
+        u = self._u_applied = np.array(applied)
 
-        x = self._x
-        rhs = self._rhs(u)
-        with np.errstate(all="ignore"):
-            for k in range(self.n_substeps):
-                x = rk4_step(rhs, t0 + k * self.sim_dt, x, self.sim_dt)
+        if self.plant == "nonlinear":  # compiled: an overflow gives inf/nan without numpy warnings
+            x = kernels.integrate_one(self._x, u, self._packed, t0, self.sim_dt, self.n_substeps, self._dist_args)
+        else:
+            x, rhs = self._x, self._linear_rhs(u)
+            with np.errstate(all="ignore"):
+                for k in range(self.n_substeps):
+                    x = rk4_step(rhs, t0 + k * self.sim_dt, x, self.sim_dt)
         self._step_count += 1
         self._t = self._step_count * self.control_dt
         self._x = x
@@ -450,9 +481,10 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
 
         termination = self._departure(x)
         weights = self.reward_weights
-        error_true = (
-            x[self._output_idx] - self.trim_point.x[self._output_idx] - self._prefilter.state[:, 0]
-        ) / self._output_scales
+        ref_h, ref_v = self._prefilter.y
+        (ih, iv), (xh, xv), (sh, sv) = self._output_idx_list, self._output_trim, self._output_scale_list
+        e_h = (float(x[ih]) - xh - ref_h) / sh
+        e_v = (float(x[iv]) - xv - ref_v) / sv
         if termination is None:
             self._measured = self._measure(x, self._t)
             self._integrate_error(x)
@@ -461,16 +493,18 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
             departure = 0.0
         else:
             obs = self._last_obs.copy()
-            error_true = np.nan_to_num(error_true, nan=OBS_LIMIT, posinf=OBS_LIMIT, neginf=-OBS_LIMIT)
+            e_h = e_h if math.isfinite(e_h) else OBS_LIMIT
+            e_v = e_v if math.isfinite(e_v) else OBS_LIMIT
             departure = -weights.departure_per_step * (self._max_steps - self._step_count)
-        self._last_action = a.astype(np.float32)
+        self._last_action = (a0, a1)
+        limit = OBS_LIMIT * OBS_LIMIT
         terms = {
-            "tracking_h": -weights.h * float(min(error_true[0] ** 2, OBS_LIMIT**2)),
-            "tracking_V": -weights.V * float(min(error_true[1] ** 2, OBS_LIMIT**2)),
-            "effort": -weights.effort * float(a @ a),
+            "tracking_h": -weights.h * min(e_h * e_h, limit),
+            "tracking_V": -weights.V * min(e_v * e_v, limit),
+            "effort": -weights.effort * (a0 * a0 + a1 * a1),
             "departure": departure,
         }
-        reward = sum(terms.values())
+        reward = terms["tracking_h"] + terms["tracking_V"] + terms["effort"] + departure
         truncated = termination is None and self._step_count >= self._max_steps
         if self.render_mode is not None and termination is None:
             self._record()
@@ -478,58 +512,66 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
 
     # ------------------------------------------------------------------ internals
 
-    def _rhs(self, u: np.ndarray):
-        dynamics, params = self.vehicle.dynamics, self.vehicle.params
+    def _linear_rhs(self, u: np.ndarray):
+        """``xdot = A (x - x*) + B (u - u*) + d(t)``: the trim linearization (seed 000's setting)."""
+        lm, x_trim = self.linear_model, self.trim_point.x
+        bu = lm.B @ (u - self.trim_point.u)
         disturbance = self._disturbance
-        if self.plant == "linear":
-            lm, x_trim, du = self.linear_model, self.trim_point.x, u - self.trim_point.u
-            bu = lm.B @ du
-
-            def f(t: float, x: np.ndarray) -> np.ndarray:
-                return lm.A @ (x - x_trim) + bu
-        else:
-
-            def f(t: float, x: np.ndarray) -> np.ndarray:
-                return dynamics(x, u, params)
-
         if disturbance is None:
-            return f
-        v_trim, n = float(self.trim_point.x[RigidState.V]), self.vehicle.n_states
-        return lambda t, x: f(t, x) + disturbance_derivative(disturbance, t, v_trim, n)
+            return lambda t, x: lm.A @ (x - x_trim) + bu
+        v_trim, n = float(x_trim[RigidState.V]), self.vehicle.n_states
+        return lambda t, x: lm.A @ (x - x_trim) + bu + disturbance_derivative(disturbance, t, v_trim, n)
 
     def _level_at(self, t: float) -> np.ndarray:
-        k = int(np.searchsorted(self._level_times, t + 1e-9 * self.control_dt, side="right")) - 1
-        return self._levels[k] if k >= 0 else np.zeros(2)
+        """Command level in force at time ``t`` (times only move forward within an episode)."""
+        times, k = self._level_times, self._level_index
+        tol = 1e-9 * self.control_dt
+        while k + 1 < len(times) and t + tol >= times[k + 1]:
+            k += 1
+        self._level_index = k
+        return self._levels[k] if t + tol >= times[k] else self._zero_level
 
     def _measure(self, x: np.ndarray, t: float) -> np.ndarray:
+        if not self._sensor_faults:
+            return x
         y = x.copy()
         for fault in self._sensor_faults:
             y[fault.index] = fault.apply(t, y[fault.index])
         return y
 
     def _observation(self) -> np.ndarray:
-        trim = self.trim_point.x
-        ref = self._prefilter.state[:, 0]
-        measured_dev = self._measured - trim
-        error_meas = measured_dev[self._output_idx] - ref
-        parts = [measured_dev[self._measured_idx], ref, error_meas]
+        buf = self._obs_buffer
+        ref = self._prefilter.y
+        measured_dev = self._measured - self.trim_point.x
+        n_meas = len(self._measured_idx)
+        buf[:n_meas] = measured_dev[self._measured_slice]
+        k = n_meas
+        buf[k], buf[k + 1] = ref
+        (ih, iv) = self._output_idx_list
+        buf[k + 2] = measured_dev[ih] - ref[0]
+        buf[k + 3] = measured_dev[iv] - ref[1]
+        k += 4
         if self.integral_mode == "measured":
-            parts.append(self._integral)
+            buf[k : k + 2] = self._integral
+            k += 2
         elif self.integral_mode == "true_sensed":
-            parts.append(self._sensed_integral())
+            buf[k : k + 2] = self._sensed_integral()
+            k += 2
         if self.include_last_action:
-            parts.append(self._last_action)
-        obs = np.concatenate(parts) / self._obs_scales
-        return np.clip(obs, -OBS_LIMIT, OBS_LIMIT).astype(np.float32)
+            buf[k : k + 2] = self._last_action
+        obs = buf * self._obs_inv_scales
+        np.minimum(np.maximum(obs, -OBS_LIMIT, out=obs), OBS_LIMIT, out=obs)
+        return obs.astype(np.float32)
 
     def _integrate_error(self, x: np.ndarray) -> None:
         """Rectangle rule over the control period, on the error at its end."""
         if self.integral_mode == "none":
             return
         y = self._measured if self.integral_mode == "measured" else x
-        self._integral += self.control_dt * (
-            y[self._output_idx] - self.trim_point.x[self._output_idx] - self._prefilter.state[:, 0]
-        )
+        (ih, iv), (xh, xv) = self._output_idx_list, self._output_trim
+        ref_h, ref_v = self._prefilter.y
+        self._integral[0] += self.control_dt * (y[ih] - xh - ref_h)
+        self._integral[1] += self.control_dt * (y[iv] - xv - ref_v)
 
     def _sensed_integral(self) -> np.ndarray:
         sensed = self._integral.copy()
@@ -541,7 +583,7 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
         return sensed
 
     def _departure(self, x: np.ndarray) -> str | None:
-        if not np.all(np.isfinite(x)):
+        if not math.isfinite(float(x.sum())):
             return "non_finite_state"
         env = self.envelope
         alpha_deg = math.degrees(x[RigidState.ALPHA])
@@ -563,15 +605,17 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
         return 0.5 * rho * x[RigidState.V] ** 2
 
     def _info(self, terms: dict[str, float], termination: str | None) -> dict[str, Any]:
+        # every array is fresh: the env keeps no reference to what it hands out (u_commanded
+        # and u_applied are rebuilt each step and never written in place)
         return {
             "time_s": self._t,
             "state": self._x.copy(),
-            "measurement": self._measured[self._measured_idx].copy(),
+            "measurement": self._measured[self._measured_slice].copy(),
             "command": self._level.copy(),
-            "reference": self._prefilter.state[:, 0].copy(),
-            "reference_rate": self._prefilter.state[:, 1].copy(),
-            "u_commanded": self._u_cmd.copy(),
-            "u_applied": self._u_applied.copy(),
+            "reference": self._prefilter.reference,
+            "reference_rate": self._prefilter.reference_rate,
+            "u_commanded": self._u_cmd,
+            "u_applied": self._u_applied,
             "faults": [f.info(self._t) for f in self._faults],
             "reward_terms": terms,
             "termination": termination,
@@ -581,7 +625,7 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
         h = self._history
         h["t"].append(self._t)
         h["x"].append(self._x.copy())
-        h["ref"].append(self._prefilter.state[:, 0].copy())
+        h["ref"].append(self._prefilter.reference)
         h["u"].append(self._u_applied.copy())
 
     def render(self) -> np.ndarray | None:

@@ -1,5 +1,6 @@
 """Vehicle models: pure numpy dynamics, trim and linearization (no gymnasium import)."""
 
+from hv_envs.models import kernels
 from hv_envs.models.crm import CRMParams, Input, RigidState
 from hv_envs.models.integrators import rk4_step
 from hv_envs.models.linearize import linearize
@@ -15,6 +16,7 @@ __all__ = [
     "TrimError",
     "TrimPoint",
     "Vehicle",
+    "kernels",
     "linearize",
     "make_vehicle",
     "rk4_step",

@@ -26,19 +26,10 @@ from enum import IntEnum
 
 import numpy as np
 
-from hv_envs.models.atmosphere import exponential_density
+from hv_envs.models import kernels
 from hv_envs.models.trim import TrimPoint, solve_trim
 
-__all__ = [
-    "CRMParams",
-    "Input",
-    "RigidState",
-    "aero_coefficients",
-    "dynamics",
-    "rigid_derivatives",
-    "thrust",
-    "trim",
-]
+__all__ = ["CRMParams", "Input", "RigidState", "dynamics", "forces", "trim"]
 
 
 class RigidState(IntEnum):
@@ -102,74 +93,16 @@ class CRMParams:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"CRMParams.{name} must be a finite positive number, got {value!r}")
+        object.__setattr__(self, "_packed", kernels.pack(self))
 
-
-def thrust(alpha: np.ndarray, phi: np.ndarray, p: CRMParams) -> np.ndarray:
-    """Thrust per unit span, lbf/ft: the cubic-in-alpha fit with Phi-affine coefficients.
-
-    Parameters
-    ----------
-    alpha : array_like, rad
-        Angle of attack, any shape.
-    phi : array_like
-        Equivalence ratio, broadcastable with ``alpha``.
-    p : CRMParams
-        Vehicle parameters.
-    """
-    c3 = p.beta_1 * phi + p.beta_2
-    c2 = p.beta_3 * phi + p.beta_4
-    c1 = p.beta_5 * phi + p.beta_6
-    c0 = p.beta_7 * phi + p.beta_8
-    return ((c3 * alpha + c2) * alpha + c1) * alpha + c0
-
-
-def aero_coefficients(
-    alpha: np.ndarray, delta_e: np.ndarray, p: CRMParams
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rigid lift, drag and pitching-moment coefficients ``(C_L, C_D, C_M)``, dimensionless."""
-    c_l = p.CL_alpha * alpha + p.CL_de * delta_e + p.CL_0
-    c_d = (p.CD_alpha2 * alpha + p.CD_alpha) * alpha + (p.CD_de2 * delta_e + p.CD_de) * delta_e + p.CD_0
-    c_m = (p.CM_alpha2 * alpha + p.CM_alpha) * alpha + p.CM_0 + p.c_e * delta_e
-    return c_l, c_d, c_m
-
-
-def rigid_derivatives(
-    x: np.ndarray,
-    lift: np.ndarray,
-    drag: np.ndarray,
-    thrust_force: np.ndarray,
-    moment: np.ndarray,
-    p: CRMParams,
-) -> np.ndarray:
-    """Rigid-body equations (1)–(5) of seed 000 given the forces, shape ``(..., 5)``.
-
-    Parameters
-    ----------
-    x : ndarray, shape (..., >=5)
-        State whose first five entries follow :class:`RigidState`.
-    lift, drag, thrust_force : ndarray, lbf/ft
-        Forces per unit span, shape ``x.shape[:-1]``.
-    moment : ndarray, ft*lbf/ft
-        Total pitching moment about the centre of gravity (thrust moment included).
-    p : CRMParams
-        Vehicle parameters.
-    """
-    v = x[..., RigidState.V]
-    alpha = x[..., RigidState.ALPHA]
-    q = x[..., RigidState.Q]
-    gamma = x[..., RigidState.THETA] - alpha
-    sin_gamma = np.sin(gamma)
-    cos_gamma = np.cos(gamma)
-    h_dot = v * sin_gamma
-    v_dot = (thrust_force * np.cos(alpha) - drag) / p.mass - p.g * sin_gamma
-    # seed 000's eq. (3) prints cos(theta - alpha)/V; the factor g is restored (models.md §5.1).
-    alpha_dot = (-thrust_force * np.sin(alpha) - lift) / (p.mass * v) + q + p.g / v * cos_gamma
-    q_dot = moment / p.I_yy
-    return np.stack((h_dot, v_dot, alpha_dot, q, q_dot), axis=-1)
+    @property
+    def packed(self) -> np.ndarray:
+        """The parameters as the compiled kernels take them (:func:`kernels.pack`)."""
+        return self._packed
 
 
 def dynamics(x: np.ndarray, u: np.ndarray, p: CRMParams) -> np.ndarray:
-    """State derivative of the rigid CRM, ``xdot = f(x, u)``.
+    """State derivative of the rigid CRM, ``xdot = f(x, u)`` (compiled kernel, see :mod:`kernels`).
 
     Parameters
     ----------
@@ -186,37 +119,19 @@ def dynamics(x: np.ndarray, u: np.ndarray, p: CRMParams) -> np.ndarray:
         ``[h_dot ft/s, V_dot ft/s^2, alpha_dot rad/s, theta_dot rad/s, q_dot rad/s^2]``.
     """
     x = np.asarray(x, dtype=float)
-    u = np.asarray(u, dtype=float)
-    alpha = x[..., RigidState.ALPHA]
-    delta_e = u[..., Input.DELTA_E]
-    q_bar = 0.5 * exponential_density(x[..., RigidState.H], p.rho_0, p.h_0, p.h_s) * x[..., RigidState.V] ** 2
-    c_l, c_d, c_m = aero_coefficients(alpha, delta_e, p)
-    t = thrust(alpha, u[..., Input.PHI], p)
-    moment = p.z_T * t + q_bar * p.S * p.c_bar * c_m
-    return rigid_derivatives(x, q_bar * p.S * c_l, q_bar * p.S * c_d, t, moment, p)
+    return kernels.evaluate(kernels.crm_derivatives, x, u, p.packed, x.shape[-1])
 
 
 def forces(x: np.ndarray, u: np.ndarray, p: CRMParams) -> dict[str, np.ndarray]:
-    """Dynamic pressure and the forces of the rigid CRM, for validation and diagnostics.
+    """Dynamic pressure and the forces of the CRM at ``x`` (any model, elastic terms included).
 
     Returns
     -------
     dict
         ``q_bar`` lbf/ft^2, ``lift``, ``drag``, ``thrust`` lbf/ft, ``moment`` ft*lbf/ft.
     """
-    x = np.asarray(x, dtype=float)
-    u = np.asarray(u, dtype=float)
-    alpha = x[..., RigidState.ALPHA]
-    q_bar = 0.5 * exponential_density(x[..., RigidState.H], p.rho_0, p.h_0, p.h_s) * x[..., RigidState.V] ** 2
-    c_l, c_d, c_m = aero_coefficients(alpha, u[..., Input.DELTA_E], p)
-    t = thrust(alpha, u[..., Input.PHI], p)
-    return {
-        "q_bar": q_bar,
-        "lift": q_bar * p.S * c_l,
-        "drag": q_bar * p.S * c_d,
-        "thrust": t,
-        "moment": p.z_T * t + q_bar * p.S * p.c_bar * c_m,
-    }
+    out = kernels.evaluate(kernels.crm_forces, x, u, p.packed, 5)
+    return dict(zip(("q_bar", "lift", "drag", "thrust", "moment"), np.moveaxis(out, -1, 0), strict=True))
 
 
 def trim(h: float, v: float, p: CRMParams, guess: tuple[float, float, float] = (0.03, 0.25, 0.2)) -> TrimPoint:

@@ -32,8 +32,7 @@ from enum import IntEnum
 import numpy as np
 from scipy.optimize import brentq
 
-from hv_envs.models import crm
-from hv_envs.models.atmosphere import exponential_density
+from hv_envs.models import crm, kernels
 from hv_envs.models.linearize import linearize
 from hv_envs.models.trim import TrimPoint, solve_trim
 
@@ -143,6 +142,12 @@ class FlexibleCRMParams:
         }
         arrays["N_eta"] = np.asarray(self.N_eta, dtype=float)
         object.__setattr__(self, "_arrays", arrays)
+        object.__setattr__(self, "_packed", kernels.pack(self))
+
+    @property
+    def packed(self) -> np.ndarray:
+        """The parameters as the compiled kernels take them (:func:`kernels.pack`)."""
+        return self._packed
 
     @property
     def n_modes(self) -> int:
@@ -178,19 +183,8 @@ def _rebuild_params(items: tuple) -> FlexibleCRMParams:
     return FlexibleCRMParams(**dict(items))
 
 
-def generalized_forces(alpha: np.ndarray, delta_e: np.ndarray, eta: np.ndarray, q_bar, p: FlexibleCRMParams):
-    """Generalized elastic forces ``N_i`` per unit generalized mass, ft/s^2, shape ``(..., n_modes)``."""
-    a = p._arrays
-    alpha = np.asarray(alpha)[..., None]
-    delta_e = np.asarray(delta_e)[..., None]
-    n = ((a["N_alpha2"] * alpha + a["N_alpha"]) * alpha + a["N_de"] * delta_e + a["N_0"]) + eta @ a["N_eta"].T
-    if p.n_scales_with_q_bar:
-        n = n * (np.asarray(q_bar)[..., None] / p.q_bar_ref)
-    return n
-
-
 def dynamics(x: np.ndarray, u: np.ndarray, p: FlexibleCRMParams) -> np.ndarray:
-    """State derivative of the flexible CRM.
+    """State derivative of the flexible CRM (compiled kernel, see :mod:`hv_envs.models.kernels`).
 
     Parameters
     ----------
@@ -205,27 +199,15 @@ def dynamics(x: np.ndarray, u: np.ndarray, p: FlexibleCRMParams) -> np.ndarray:
     ndarray, shape like ``x``
     """
     x = np.asarray(x, dtype=float)
-    u = np.asarray(u, dtype=float)
-    r, a = p.rigid, p._arrays
-    alpha = x[..., crm.RigidState.ALPHA]
-    delta_e = u[..., crm.Input.DELTA_E]
-    eta = x[..., 5::2]
-    eta_dot = x[..., 6::2]
-    q_bar = 0.5 * exponential_density(x[..., crm.RigidState.H], r.rho_0, r.h_0, r.h_s) * x[..., crm.RigidState.V] ** 2
-    c_l, c_d, c_m = crm.aero_coefficients(alpha, delta_e, r)
-    c_l = c_l + eta @ a["CL_eta"]
-    c_d = c_d + eta @ a["CD_eta"]
-    c_m = c_m + eta @ a["CM_eta"]
-    t = crm.thrust(alpha, u[..., crm.Input.PHI], r) + eta @ a["CT_eta"]
-    q_s = q_bar * r.S
-    rigid_dot = crm.rigid_derivatives(x, q_s * c_l, q_s * c_d, t, r.z_T * t + q_s * r.c_bar * c_m, r)
-    eta_ddot = (
-        -2.0 * a["zeta"] * a["omega"] * eta_dot
-        - a["omega"] ** 2 * eta
-        + generalized_forces(alpha, delta_e, eta, q_bar, p)
-    )
-    elastic = np.stack((eta_dot, eta_ddot), axis=-1).reshape(*eta.shape[:-1], 2 * p.n_modes)
-    return np.concatenate((rigid_dot, elastic), axis=-1)
+    return kernels.evaluate(kernels.crm_derivatives, x, u, p.packed, x.shape[-1])
+
+
+def generalized_forces(x: np.ndarray, u: np.ndarray, p: FlexibleCRMParams) -> np.ndarray:
+    """Generalized elastic forces ``N_i`` (ft/s^2) at ``x``: ``eta_ddot + 2 zeta omega eta_dot + omega^2 eta``."""
+    x = np.asarray(x, dtype=float)
+    omega, zeta = p.array("omega"), p.array("zeta")
+    xdot = dynamics(x, u, p)
+    return xdot[..., 6::2] + 2.0 * zeta * omega * x[..., 6::2] + omega**2 * x[..., 5::2]
 
 
 def state_vector(h: float, v: float, alpha: float, eta: np.ndarray) -> np.ndarray:
@@ -408,8 +390,8 @@ def _coefficients(target: FlexibleCalibration, rigid: crm.CRMParams, scale: floa
 def _unstable_short_period(p: FlexibleCRMParams) -> float:
     x = state_vector(PUBLISHED_TRIM["h"], PUBLISHED_TRIM["V"], PUBLISHED_TRIM["alpha"], np.zeros(p.n_modes))
     u = np.array([PUBLISHED_TRIM["Phi"], PUBLISHED_TRIM["delta_e"]])
-    # static eta at the published trim by construction of N_0
-    x[5::2] = generalized_forces(x[2], u[1], np.zeros(p.n_modes), 0.0, p) / p.array("omega") ** 2
+    # static eta at the published trim by construction of N_0 (no N_eta, no q_bar scaling here)
+    x[5::2] = generalized_forces(x, u, p) / p.array("omega") ** 2
     a, _ = linearize(dynamics, x, u, p)
     eig = np.linalg.eigvals(a)
     return float(np.max(eig.real[np.abs(eig.imag) < 1e-9]))

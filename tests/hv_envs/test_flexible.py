@@ -22,8 +22,7 @@ def published_state(p):
         PUBLISHED_TRIM["h"], PUBLISHED_TRIM["V"], PUBLISHED_TRIM["alpha"], np.zeros(p.n_modes)
     )
     u = np.array([PUBLISHED_TRIM["Phi"], PUBLISHED_TRIM["delta_e"]])
-    q_bar = crm.forces(x[:5], u, p.rigid)["q_bar"]
-    x[5::2] = crm_flexible.generalized_forces(x[2], u[1], np.zeros(p.n_modes), q_bar, p) / p.array("omega") ** 2
+    x[5::2] = crm_flexible.generalized_forces(x, u, p) / p.array("omega") ** 2
     return x, u
 
 

@@ -1,0 +1,228 @@
+"""Compiled kernels: the CRM equations and the RK4 integrator, written once, for 1 or N vehicles.
+
+This module is the single implementation of the vehicle equations: ``crm.dynamics`` and
+``crm_flexible.dynamics`` call :func:`crm_derivatives` on 2-D arrays, and the envs integrate
+with :func:`integrate`, which runs every sub-step of a control period in compiled code. Numba
+compiles them on first use and caches the machine code (``cache=True``), so ``import
+hv_envs`` stays fast; without numba the same functions run as plain Python (slow, but right).
+
+Parameters are packed into one float64 vector (:func:`pack`):
+``[m, Iyy, S, cbar, zT, g, rho0, h0, hs, CL_a, CL_de, CL_0, CD_a2, CD_a, CD_de2, CD_de, CD_0,
+CM_a2, CM_a, CM_0, c_e, beta_1..beta_8]`` (29 entries), then for the flexible model
+``[n_modes, n_scales_with_q_bar, q_bar_ref]`` and per mode ``omega, zeta, CL_eta, CD_eta,
+CM_eta, CT_eta, N_alpha2, N_alpha, N_de, N_0`` and the ``N_eta`` matrix row by row.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:  # numba is a dependency; the fallback keeps the package importable without it
+    from numba import njit
+except ImportError:  # pragma: no cover - exercised only without numba
+
+    def njit(*args, **kwargs):
+        if args and callable(args[0]):
+            return args[0]
+        return lambda f: f
+
+
+__all__ = [
+    "DISTURBANCE_CODES",
+    "N_RIGID_PARAMS",
+    "crm_derivatives",
+    "crm_forces",
+    "evaluate",
+    "integrate",
+    "integrate_one",
+    "pack",
+]
+
+N_RIGID_PARAMS = 29
+#: Disturbance kinds as integers for the kernel: none, seed 000's omega(t), 1-cosine gust.
+DISTURBANCE_CODES = {"none": 0, "seed000": 1, "gust": 2}
+
+
+@njit(cache=True)
+def _forces_row(x, u, p):
+    """Dynamic pressure, lift, drag, thrust and pitching moment of one vehicle (lbf/ft, ft*lbf/ft)."""
+    rho0, h0, hs = p[6], p[7], p[8]
+    h, v, alpha = x[0], x[1], x[2]
+    phi, de = u[0], u[1]
+    q_bar = 0.5 * rho0 * math.exp(-(h - h0) / hs) * v * v
+    c_l = p[9] * alpha + p[10] * de + p[11]
+    c_d = (p[12] * alpha + p[13]) * alpha + (p[14] * de + p[15]) * de + p[16]
+    c_m = (p[17] * alpha + p[18]) * alpha + p[19] + p[20] * de
+    c3 = p[21] * phi + p[22]
+    c2 = p[23] * phi + p[24]
+    c1 = p[25] * phi + p[26]
+    c0 = p[27] * phi + p[28]
+    thrust = ((c3 * alpha + c2) * alpha + c1) * alpha + c0
+    if p.shape[0] > N_RIGID_PARAMS:
+        base = N_RIGID_PARAMS + 3
+        for i in range(int(p[N_RIGID_PARAMS])):
+            eta = x[5 + 2 * i]
+            k = base + 10 * i
+            c_l += p[k + 2] * eta
+            c_d += p[k + 3] * eta
+            c_m += p[k + 4] * eta
+            thrust += p[k + 5] * eta
+    qs = q_bar * p[2]
+    return q_bar, qs * c_l, qs * c_d, thrust, p[4] * thrust + qs * p[3] * c_m
+
+
+@njit(cache=True)
+def _derivative_row(x, u, p, out):
+    """Derivative of one vehicle; ``x`` (5 + 2 n_modes,), ``u`` (2,), ``p`` packed parameters."""
+    mass, iyy, g = p[0], p[1], p[5]
+    v, alpha, theta, q = x[1], x[2], x[3], x[4]
+    q_bar, lift, drag, thrust, moment = _forces_row(x, u, p)
+    gamma = theta - alpha
+    sg, cg = math.sin(gamma), math.cos(gamma)
+    out[0] = v * sg
+    out[1] = (thrust * math.cos(alpha) - drag) / mass - g * sg
+    # seed 000's eq. (3) prints cos(theta - alpha)/V; the factor g is restored (models.md §5.1)
+    out[2] = (-thrust * math.sin(alpha) - lift) / (mass * v) + q + g / v * cg
+    out[3] = q
+    out[4] = moment / iyy
+    if p.shape[0] > N_RIGID_PARAMS:
+        n_modes = int(p[N_RIGID_PARAMS])
+        scale_n = p[N_RIGID_PARAMS + 1] > 0.5
+        q_ref = p[N_RIGID_PARAMS + 2]
+        base = N_RIGID_PARAMS + 3
+        eta_base = base + 10 * n_modes
+        de = u[1]
+        for i in range(n_modes):
+            k = base + 10 * i
+            omega, zeta = p[k], p[k + 1]
+            force = (p[k + 6] * alpha + p[k + 7]) * alpha + p[k + 8] * de + p[k + 9]
+            for j in range(n_modes):
+                force += p[eta_base + i * n_modes + j] * x[5 + 2 * j]
+            if scale_n:
+                force *= q_bar / q_ref
+            eta, eta_dot = x[5 + 2 * i], x[6 + 2 * i]
+            out[5 + 2 * i] = eta_dot
+            out[6 + 2 * i] = -2.0 * zeta * omega * eta_dot - omega * omega * eta + force
+
+
+@njit(cache=True)
+def crm_forces(x, u, p, out):
+    """``out[k] = [q_bar, lift, drag, thrust, moment]`` for every row of ``x`` (N, n)."""
+    for k in range(x.shape[0]):
+        out[k, 0], out[k, 1], out[k, 2], out[k, 3], out[k, 4] = _forces_row(x[k], u[k], p)
+
+
+@njit(cache=True)
+def crm_derivatives(x, u, p, out):
+    """``out[k] = f(x[k], u[k])`` for every row; ``x`` (N, n), ``u`` (N, 2), ``out`` (N, n)."""
+    for k in range(x.shape[0]):
+        _derivative_row(x[k], u[k], p, out[k])
+
+
+@njit(cache=True)
+def _disturbance_row(code, scale, in_deg, start, length, t, v_trim, out):
+    if code == 1:
+        st, ct = math.sin(t), math.cos(t)
+        ang = math.pi / 180.0 if in_deg else 1.0
+        out[0] += scale * 2.0 * st
+        out[1] += scale * 3.0 * ct
+        out[2] += scale * 0.3 * st * ang
+        out[3] += scale * 0.3 * st * ang
+        out[4] += scale * 0.5 * st * ang
+    elif code == 2 and start <= t <= start + length:
+        # 1-cosine gust of amplitude scale * 30 ft/s: alpha_dot += w_dot / V_trim
+        out[2] += scale * 30.0 * math.pi / length * math.sin(2.0 * math.pi * (t - start) / length) / v_trim
+
+
+@njit(cache=True)
+def disturbance_into(code, scale, in_deg, start, length, t, v_trim, out):
+    """Add the disturbance of kind ``code`` at time ``t`` to the derivative ``out`` (n,)."""
+    _disturbance_row(code, scale, in_deg, start, length, t, v_trim, out)
+
+
+@njit(cache=True)
+def _integrate_row(xr, ur, p, t0, dt, n_sub, dist, k1, k2, k3, k4, tmp):
+    """RK4 sub-steps of one vehicle, in place on ``xr``."""
+    n = xr.shape[0]
+    code = int(dist[0])
+    half = 0.5 * dt
+    in_deg = dist[2] > 0.5
+    for s in range(n_sub):
+        t = t0 + s * dt
+        _derivative_row(xr, ur, p, k1)
+        if code:
+            _disturbance_row(code, dist[1], in_deg, dist[3], dist[4], t, dist[5], k1)
+        for i in range(n):
+            tmp[i] = xr[i] + half * k1[i]
+        _derivative_row(tmp, ur, p, k2)
+        if code:
+            _disturbance_row(code, dist[1], in_deg, dist[3], dist[4], t + half, dist[5], k2)
+        for i in range(n):
+            tmp[i] = xr[i] + half * k2[i]
+        _derivative_row(tmp, ur, p, k3)
+        if code:
+            _disturbance_row(code, dist[1], in_deg, dist[3], dist[4], t + half, dist[5], k3)
+        for i in range(n):
+            tmp[i] = xr[i] + dt * k3[i]
+        _derivative_row(tmp, ur, p, k4)
+        if code:
+            _disturbance_row(code, dist[1], in_deg, dist[3], dist[4], t + dt, dist[5], k4)
+        for i in range(n):
+            xr[i] += dt / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+
+
+@njit(cache=True)
+def integrate(x, u, p, t0, dt, n_sub, dist):
+    """Advance every row of ``x`` (N, n) by ``n_sub`` RK4 steps of ``dt`` with ``u`` (N, 2) held.
+
+    ``dist`` = ``[code, scale, angles_in_deg, start_s, length_s, v_trim]`` (code 0: none).
+    Returns the new state array; ``x`` is not modified.
+    """
+    n = x.shape[1]
+    out = x.copy()
+    k1, k2, k3, k4, tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    for r in range(x.shape[0]):
+        _integrate_row(out[r], u[r], p, t0, dt, n_sub, dist, k1, k2, k3, k4, tmp)
+    return out
+
+
+@njit(cache=True)
+def integrate_one(x, u, p, t0, dt, n_sub, dist):
+    """:func:`integrate` for one vehicle: ``x`` (n,), ``u`` (2,); returns the new state."""
+    n = x.shape[0]
+    out = x.copy()
+    _integrate_row(out, u, p, t0, dt, n_sub, dist, np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n))
+    return out
+
+
+def pack(params) -> np.ndarray:
+    """Pack a ``CRMParams`` or ``FlexibleCRMParams`` into the kernel's parameter vector."""
+    rigid = getattr(params, "rigid", params)
+    names = (
+        "mass", "I_yy", "S", "c_bar", "z_T", "g", "rho_0", "h_0", "h_s", "CL_alpha", "CL_de", "CL_0",
+        "CD_alpha2", "CD_alpha", "CD_de2", "CD_de", "CD_0", "CM_alpha2", "CM_alpha", "CM_0", "c_e",
+        "beta_1", "beta_2", "beta_3", "beta_4", "beta_5", "beta_6", "beta_7", "beta_8",
+    )  # fmt: skip
+    values = [float(getattr(rigid, n)) for n in names]
+    if rigid is not params:
+        n = params.n_modes
+        values += [float(n), 1.0 if params.n_scales_with_q_bar else 0.0, float(params.q_bar_ref)]
+        for i in range(n):
+            values += [
+                params.omega[i], params.zeta[i], params.CL_eta[i], params.CD_eta[i], params.CM_eta[i],
+                params.CT_eta[i], params.N_alpha2[i], params.N_alpha[i], params.N_de[i], params.N_0[i],
+            ]  # fmt: skip
+        values += [float(v) for row in params.N_eta for v in row]
+    return np.asarray(values, dtype=np.float64)
+
+
+def evaluate(kernel, x: np.ndarray, u: np.ndarray, p: np.ndarray, width: int) -> np.ndarray:
+    """Call a row kernel on ``x`` of shape (n,) or (N, n); return (width,) or (N, width)."""
+    x = np.asarray(x, dtype=np.float64)
+    x2 = np.ascontiguousarray(x.reshape(-1, x.shape[-1]))
+    u2 = np.ascontiguousarray(np.broadcast_to(np.asarray(u, dtype=np.float64), (x2.shape[0], 2)))
+    out = np.empty((x2.shape[0], width))
+    kernel(x2, u2, p, out)
+    return out.reshape(*x.shape[:-1], width)
