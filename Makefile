@@ -6,7 +6,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: test bench lint install leaderboard
+.PHONY: test bench lint install leaderboard reproduce
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -22,6 +22,9 @@ test: $(STAMP)
 
 leaderboard: $(STAMP)
 	$(PY) -m train.leaderboard
+
+reproduce: $(STAMP)
+	$(PY) -m train.reproduce all
 
 bench: $(STAMP)
 	$(PY) benchmarks/step_throughput.py

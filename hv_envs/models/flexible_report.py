@@ -48,11 +48,12 @@ def report() -> str:
         v = make_vehicle(name)
         p = v.params
         t = v.trim()
+        residual = "< 1e-15" if t.residual < 1e-15 else f"{t.residual:.1e}"
         lines += [
             f"### {v.label}",
             "",
             f"Trim: alpha = theta = {np.rad2deg(t.x[2]):.4f} deg, Phi = {t.u[0]:.4f}, "
-            f"delta_e = {np.rad2deg(t.u[1]):.4f} deg, residual {'< 1e-15' if t.residual < 1e-15 else f'{t.residual:.1e}'}; "
+            f"delta_e = {np.rad2deg(t.u[1]):.4f} deg, residual {residual}; "
             + ", ".join(f"eta{i + 1} = {e:.4f} ft" for i, e in enumerate(t.x[5::2]))
             + f"; sim_dt = {v.default_sim_dt} s.",
             "",

@@ -2,7 +2,7 @@
 # `python -m rl_zoo3.train --algo ppo --env <id> --gym-packages hv_envs -conf train/hyperparams/ppo.yml
 #  --env-kwargs observation:"'full'" include_last_action:True` (see env_kwargs.yml).
 HypersonicSensorFault-v0:
-  n_timesteps: 300000
+  n_timesteps: 1500000
   policy: MlpPolicy
   n_envs: 8
   normalize: true
@@ -21,7 +21,7 @@ HypersonicSensorFault-v0:
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
 HypersonicActuatorFault-v0:
-  n_timesteps: 300000
+  n_timesteps: 1500000
   policy: MlpPolicy
   n_envs: 8
   normalize: true
@@ -40,7 +40,7 @@ HypersonicActuatorFault-v0:
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
 FlexibleHypersonicSensorFault-v0:
-  n_timesteps: 200000
+  n_timesteps: 1500000
   policy: MlpPolicy
   n_envs: 8
   normalize: true
@@ -59,7 +59,7 @@ FlexibleHypersonicSensorFault-v0:
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
 FlexibleHypersonicActuatorFault-v0:
-  n_timesteps: 200000
+  n_timesteps: 1500000
   policy: MlpPolicy
   n_envs: 8
   normalize: true

@@ -2,7 +2,7 @@
 # `python -m rl_zoo3.train --algo sac --env <id> --gym-packages hv_envs -conf train/hyperparams/sac.yml
 #  --env-kwargs observation:"'full'" include_last_action:True` (see env_kwargs.yml).
 HypersonicSensorFault-v0:
-  n_timesteps: 100000
+  n_timesteps: 150000
   policy: MlpPolicy
   n_envs: 1
   normalize: "{'norm_obs': True, 'norm_reward': False}"
@@ -21,7 +21,7 @@ HypersonicSensorFault-v0:
   use_sde: true
   policy_kwargs: "dict(log_std_init=-3.0, net_arch=[128, 128])"
 HypersonicActuatorFault-v0:
-  n_timesteps: 100000
+  n_timesteps: 150000
   policy: MlpPolicy
   n_envs: 1
   normalize: "{'norm_obs': True, 'norm_reward': False}"
@@ -40,7 +40,7 @@ HypersonicActuatorFault-v0:
   use_sde: true
   policy_kwargs: "dict(log_std_init=-3.0, net_arch=[128, 128])"
 FlexibleHypersonicSensorFault-v0:
-  n_timesteps: 60000
+  n_timesteps: 150000
   policy: MlpPolicy
   n_envs: 1
   normalize: "{'norm_obs': True, 'norm_reward': False}"
@@ -59,7 +59,7 @@ FlexibleHypersonicSensorFault-v0:
   use_sde: true
   policy_kwargs: "dict(log_std_init=-3.0, net_arch=[128, 128])"
 FlexibleHypersonicActuatorFault-v0:
-  n_timesteps: 60000
+  n_timesteps: 150000
   policy: MlpPolicy
   n_envs: 1
   normalize: "{'norm_obs': True, 'norm_reward': False}"

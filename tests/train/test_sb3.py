@@ -1,0 +1,123 @@
+"""SB3 training: smoke runs, save/load/predict, determinism, interrupt and resume."""
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import hv_envs  # noqa: F401
+from train.policies import ZooAgent
+from train.sb3 import TrainArgs, load_hyperparams, train
+
+
+def small(tmp_path, algo, **kw):
+    return TrainArgs(
+        algo=algo,
+        env="HypersonicSensorFault-v0",
+        timesteps=kw.pop("timesteps", 256),
+        seed=kw.pop("seed", 0),
+        out=str(tmp_path / algo),
+        eval_freq=128,
+        checkpoint_freq=128,
+        progress_bar=False,
+        **kw,
+    )
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_smoke_training_save_load_predict(tmp_path, algo, monkeypatch):
+    import train.sb3 as sb3_module
+
+    original = sb3_module.load_hyperparams
+
+    def tiny(args):
+        hp = original(args)
+        hp.update({"n_steps": 64, "batch_size": 64, "n_epochs": 1} if algo == "ppo" else {"learning_starts": 64})
+        hp["n_envs"] = 2 if algo == "ppo" else 1
+        return hp
+
+    monkeypatch.setattr(sb3_module, "load_hyperparams", tiny)
+    out = train(small(tmp_path, algo))
+    config = json.loads((out / "config.json").read_text())
+    assert config["num_timesteps"] >= 256 and config["env_kwargs"]["observation"] == "full"
+    assert (out / "logs" / "progress.csv").is_file() and list((out / "checkpoints").glob("*.zip"))
+    agent = ZooAgent(out / "model.zip", algo)
+    env = gym.make("HypersonicSensorFault-v0", **config["env_kwargs"])
+    obs, _ = env.reset(seed=0)
+    a1, _ = agent.predict(obs)
+    a2, _ = agent.predict(obs)
+    assert a1.shape == (2,) and np.array_equal(a1, a2)
+
+
+def test_same_seed_same_actions(tmp_path, monkeypatch):
+    import train.sb3 as sb3_module
+
+    original = sb3_module.load_hyperparams
+
+    def tiny(args):
+        return {**original(args), "n_steps": 64, "batch_size": 64, "n_epochs": 1, "n_envs": 2}
+
+    monkeypatch.setattr(sb3_module, "load_hyperparams", tiny)
+    first = train(
+        TrainArgs("ppo", "HypersonicSensorFault-v0", 256, 3, out=str(tmp_path / "a"), eval_freq=0, progress_bar=False)
+    )
+    second = train(
+        TrainArgs("ppo", "HypersonicSensorFault-v0", 256, 3, out=str(tmp_path / "b"), eval_freq=0, progress_bar=False)
+    )
+    env = gym.make("HypersonicSensorFault-v0", observation="full", include_last_action=True)
+    obs, _ = env.reset(seed=1)
+    batch = np.stack([obs, obs * 0.5])
+    a = ZooAgent(first / "model.zip", "ppo").predict(batch)[0]
+    b = ZooAgent(second / "model.zip", "ppo").predict(batch)[0]
+    np.testing.assert_array_equal(a, b)
+
+
+def test_interrupt_then_resume_continues_the_step_count(tmp_path, monkeypatch):
+    from stable_baselines3 import PPO
+
+    import train.sb3 as sb3_module
+
+    original = sb3_module.load_hyperparams
+    monkeypatch.setattr(
+        sb3_module,
+        "load_hyperparams",
+        lambda args: {**original(args), "n_steps": 64, "batch_size": 64, "n_epochs": 1, "n_envs": 2},
+    )
+    calls = {"n": 0}
+    learn = PPO.learn
+
+    def interrupted(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            learn(self, 256, **{k: v for k, v in kwargs.items() if k != "total_timesteps"})
+            raise KeyboardInterrupt
+        return learn(self, *args, **kwargs)
+
+    monkeypatch.setattr(PPO, "learn", interrupted)
+    args = TrainArgs(
+        "ppo",
+        "HypersonicSensorFault-v0",
+        512,
+        0,
+        out=str(tmp_path / "run"),
+        eval_freq=0,
+        checkpoint_freq=128,
+        progress_bar=False,
+    )
+    out = train(args)
+    saved = json.loads((out / "config.json").read_text())["num_timesteps"]
+    assert 256 <= saved < 512  # saved on interrupt
+    args.resume = True
+    train(args)
+    resumed = json.loads((out / "config.json").read_text())["num_timesteps"]
+    assert resumed >= 512
+
+
+def test_hyperparams_cover_every_id():
+    for algo in ("ppo", "sac", "td3"):
+        for env_id in hv_envs.ENV_IDS:
+            hp = load_hyperparams(TrainArgs(algo=algo, env=env_id))
+            assert hp["n_timesteps"] > 0 and "env_wrapper" in hp
+    with pytest.raises(ValueError, match="algo='a2c'"):
+        train(TrainArgs(algo="a2c"))

@@ -1,0 +1,152 @@
+"""Package a training run as a zoo agent: model, normalization, config, learning curve, model card.
+
+    python -m train.zoo add runs/sb3/ppo_HypersonicSensorFault-v0_s0 --name ppo_rigid_sensor
+    python -m train.zoo card ppo_rigid_sensor      # re-evaluate and rewrite the model card
+
+The card's evaluation flies the agent on every scenario of the leaderboard's default suite for
+its vehicle (10 seeds on the nominal scenario, 3 elsewhere) through the same evaluator as the
+leaderboard.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from train.policies import ZOO_DIR
+
+__all__ = ["add", "write_card"]
+
+
+def _learning_curve(progress: Path, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in csv.DictReader(progress.open()) if r.get("rollout/ep_rew_mean")]
+    steps = np.array([float(r["time/total_timesteps"]) for r in rows])
+    reward = np.array([float(r["rollout/ep_rew_mean"]) for r in rows])
+    length = np.array([float(r["rollout/ep_len_mean"]) for r in rows])
+    fig, axes = plt.subplots(2, 1, figsize=(6, 4.5), sharex=True)
+    axes[0].plot(steps, reward)
+    axes[0].set_ylabel("episode reward")
+    axes[1].plot(steps, length)
+    axes[1].set_ylabel("episode length (steps)")
+    axes[1].set_xlabel("environment steps")
+    fig.tight_layout()
+    fig.savefig(out, dpi=80)
+    plt.close(fig)
+
+
+def add(run_dir: Path, name: str) -> Path:
+    """Copy a finished run into ``train/zoo/<name>`` and write its card."""
+    config = json.loads((run_dir / "config.json").read_text())
+    target = ZOO_DIR / name
+    target.mkdir(parents=True, exist_ok=True)
+    for filename in ("model.zip", "obs_normalization.json", "config.json"):
+        if (run_dir / filename).is_file():
+            shutil.copy(run_dir / filename, target / filename)
+    _learning_curve(run_dir / "logs" / "progress.csv", target / "learning_curve.png")
+    import gymnasium as gym
+
+    import hv_envs  # noqa: F401
+
+    env_id = config["args"]["env"]
+    vehicle = gym.make(env_id).unwrapped.vehicle.name
+    card = {
+        "algo": config["args"]["algo"],
+        "env_id": env_id,
+        "vehicle": vehicle,
+        "env_kwargs": config["env_kwargs"],
+        "seed": config["args"]["seed"],
+        "timesteps": config.get("num_timesteps"),
+        "wall_time_s": config.get("wall_time_s"),
+        "git_revision": config.get("git_revision"),
+        "description": f"{config['args']['algo'].upper()} on {env_id}, trained with faults over the design bounds "
+        f"(train.training_env), {config.get('num_timesteps')} steps, seed {config['args']['seed']}",
+    }
+    (target / "card.json").write_text(json.dumps(card, indent=2, sort_keys=True))
+    write_card(name)
+    return target
+
+
+def write_card(name: str) -> Path:
+    """Evaluate the agent on its vehicle's default suite and write ``README.md`` (the model card)."""
+    from train.evaluate import evaluate
+    from train.leaderboard import SUITES, build_jobs
+
+    target = ZOO_DIR / name
+    card = json.loads((target / "card.json").read_text())
+    suite = SUITES["default"]
+    policy = f"zoo/{name}"
+    jobs = [j for j in build_jobs(suite, [policy]) if j.scenario != "nominal"]
+    from train.evaluate import Job
+
+    jobs += [Job(policy, card["env_id"], "nominal", s, dict(card["env_kwargs"])) for s in range(10)]
+    records = evaluate(jobs, workers=2)
+    by_family: dict[str, list[dict[str, Any]]] = {}
+    for r in records:
+        by_family.setdefault(r["family"], []).append(r)
+    nominal = [r for r in records if r["scenario"] == "nominal"]
+    lines = [
+        f"# Zoo agent `{name}`",
+        "",
+        card["description"] + ".",
+        "",
+        f"- algorithm: {card['algo'].upper()} (stable-baselines3), seed {card['seed']}",
+        f"- trained on: `{card['env_id']}` with env kwargs `{json.dumps(card['env_kwargs'])}`; per episode a fault "
+        "set drawn from `train.training_env.TRAINING_FAULTS` and a random step command (60 s episodes); held-out "
+        "scenarios never seen",
+        f"- budget: {card['timesteps']} environment steps, {card['wall_time_s'] / 60:.1f} min wall time on this "
+        "2-core machine (shared with other jobs)",
+        f"- git revision at training: {card['git_revision']}",
+        "- learning curve: `learning_curve.png`",
+        "",
+        "## Evaluation (same evaluator and metrics as the leaderboard)",
+        "",
+        f"Nominal scenario, 10 seeds: departures {sum(r['departed'] for r in nominal)}/10, nMAE h "
+        f"{np.mean([r['nmae_h'] for r in nominal]):.3f}, nMAE V {np.mean([r['nmae_V'] for r in nominal]):.3f}.",
+        "",
+        "| family | episodes | mean score | departure rate |",
+        "|---|---|---|---|",
+    ]
+    for family in ("nominal", "design", "held_out"):
+        rows = by_family.get(family, [])
+        if rows:
+            lines.append(
+                f"| {family} | {len(rows)} | {np.mean([r['score'] for r in rows]):.3f} | "
+                f"{np.mean([r['departed'] for r in rows]):.0%} |"
+            )
+    lines += ["", "| scenario | mean nMAE h | mean nMAE V | departures |", "|---|---|---|---|"]
+    for scenario in sorted({r["scenario"] for r in records}):
+        rows = [r for r in records if r["scenario"] == scenario]
+        lines.append(
+            f"| {scenario} | {np.mean([r['nmae_h'] for r in rows]):.3f} | {np.mean([r['nmae_V'] for r in rows]):.3f} "
+            f"| {sum(r['departed'] for r in rows)}/{len(rows)} |"
+        )
+    (target / "README.md").write_text("\n".join(lines) + "\n")
+    return target / "README.md"
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    a = sub.add_parser("add")
+    a.add_argument("run_dir", type=Path)
+    a.add_argument("--name", required=True)
+    c = sub.add_parser("card")
+    c.add_argument("name")
+    args = parser.parse_args(argv)
+    print(add(args.run_dir, args.name) if args.command == "add" else write_card(args.name))
+
+
+if __name__ == "__main__":
+    main()
