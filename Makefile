@@ -28,6 +28,7 @@ reproduce: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/step_throughput.py
+	$(PY) benchmarks/synthesis_time.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

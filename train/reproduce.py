@@ -220,6 +220,73 @@ def seed000(out: Path, seeds: int) -> Path:
     return report
 
 
+def ts_fit(ts: Any, out: Path, n_grid: int = 27) -> tuple[list[str], Path]:
+    """How well the blended T-S model reproduces the nonlinear vector field over the premise box.
+
+    On an ``n_grid x n_grid`` grid of (V, alpha) with the other states chosen as at the rule
+    points (level flight, static elastic deflection), the relative error
+    ``|A_h z - f(z)| / |f(z)|`` of the scaled drift; returns table lines and a heat map.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from baselines.fuzzy.takagi_sugeno import ALPHA_BOUNDS_DEG, V_BOUNDS_FTPS, _static_elastic
+
+    vs = np.linspace(*V_BOUNDS_FTPS, n_grid)
+    alphas = np.linspace(*ALPHA_BOUNDS_DEG, n_grid)
+    err = np.full((n_grid, n_grid), np.nan)
+    for i, v in enumerate(vs):
+        for j, a in enumerate(alphas):
+            x = ts.x_trim.copy()
+            x[1], x[2], x[3] = v, np.radians(a), np.radians(a)
+            if len(x) > 5:
+                x[5:] = _static_elastic(ts.vehicle, x, ts.u_trim)
+            exact, blended = ts.vector_field_error(x)
+            norm = np.linalg.norm(exact)
+            if norm > 1e-9:
+                err[j, i] = np.linalg.norm(blended - exact) / norm
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    mesh = ax.pcolormesh(vs, alphas, err, shading="auto", cmap="viridis")
+    fig.colorbar(mesh, ax=ax, label="relative error of the drift")
+    pts = ts.points
+    ax.plot(pts[:, 1], np.degrees(pts[:, 2]), "r+", label="rule points")
+    ax.set_xlabel("V (ft/s)")
+    ax.set_ylabel("alpha (deg)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = out / "fig_ts_model_fit.png"
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    finite = err[np.isfinite(err)]
+    at_rules = max(
+        float(
+            np.linalg.norm(np.subtract(*reversed(ts.vector_field_error(p))))
+            / max(np.linalg.norm(ts.vector_field_error(p)[0]), 1e-9)
+        )
+        for p in ts.points
+    )
+    lines = [
+        f"T-S model fit over the premise box ({n_grid} x {n_grid} grid of V and alpha, other states as at the rule "
+        "points): relative error of the blended drift, `fig_ts_model_fit.png`.",
+        "",
+        "| statistic | relative error |",
+        "|---|---|",
+        *[
+            f"| {name} | {value:.3f} |"
+            for name, value in (
+                ("median", float(np.median(finite))),
+                ("90th percentile", float(np.percentile(finite, 90))),
+                ("max", float(np.max(finite))),
+                ("largest at the rule points", at_rules),
+            )
+        ],
+        "",
+    ]
+    return lines, path
+
+
 def seed001(out: Path, seeds: int) -> Path:
     """Figs. 4–9 of seed 001 and the report."""
     import matplotlib
@@ -280,6 +347,8 @@ def seed001(out: Path, seeds: int) -> Path:
         plt.close(fig)
         figures.append(path)
 
+    fit_lines, fit_figure = ts_fit(reliable.ts, out)
+    figures.append(fit_figure)
     fast_env = gym.make(cases["actuator"][0], scenario=cases["actuator"][1], control_dt=0.01)
     fast_log, _ = run_episode(fast_env, FuzzyPDCPolicy(fast_env, reliable, "reliable"), 0)
     fast = _episode_row(fast_log)
@@ -300,15 +369,18 @@ def seed001(out: Path, seeds: int) -> Path:
         "infeasible or fails for every eps of the grid, even for bounds [0.95, 1]); the sensor-fault case below is "
         "therefore flown by the Theorem 1 controller and the nominal one.",
         "",
-        "| case | controller | nMAE h | nMAE V | departures | max abs(alpha - trim) (deg) | saturation |",
-        "|---|---|---|---|---|---|---|",
+        *fit_lines,
+        "| case | controller | nMAE h | nMAE V | peak abs(e_h) (ft) | peak abs(e_V) (ft/s) | departures "
+        "| max abs(alpha - trim) (deg) | saturation |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for case in cases:
         for name in policies:
             dep = sum(m["departed"] for m in results[case][name])
             lines.append(
                 f"| {case} | {name} | {mean(case, name, 'nmae_h'):.3f} | {mean(case, name, 'nmae_V'):.3f} | "
-                f"{dep}/{seeds} | {mean(case, name, 'max_alpha_dev_deg'):.2f} | "
+                f"{mean(case, name, 'peak_error_h'):.0f} | {mean(case, name, 'peak_error_V'):.1f} | {dep}/{seeds} | "
+                f"{mean(case, name, 'max_alpha_dev_deg'):.2f} | "
                 f"{mean(case, name, 'saturation_fraction'):.2f} |"
             )
     better = {

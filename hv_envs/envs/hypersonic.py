@@ -231,7 +231,13 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
         trim_h_ft: float = CRM_TRIM_H_FT,
         trim_V_ftps: float = CRM_TRIM_V_FTPS,
         render_mode: str | None = None,
+        **unknown: Any,
     ) -> None:
+        if unknown:
+            import inspect
+
+            allowed = [p for p in inspect.signature(HypersonicEnv.__init__).parameters if p not in ("self", "unknown")]
+            raise ValueError(f"unknown keyword arguments {sorted(unknown)}; allowed: {allowed}")
         self.vehicle: Vehicle = make_vehicle(vehicle)
         self.control_dt = _positive("control_dt", control_dt)
         sim_dt = min(self.vehicle.default_sim_dt, self.control_dt) if sim_dt is None else _positive("sim_dt", sim_dt)

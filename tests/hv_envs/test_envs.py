@@ -241,7 +241,7 @@ def test_bad_kwargs_raise_value_error(kwargs, match):
 
 
 def test_unknown_kwarg_raises():
-    with pytest.raises(TypeError, match="unexpected keyword argument 'control_period'"):
+    with pytest.raises(ValueError, match=r"unknown keyword arguments \['control_period'\]; allowed: .*'control_dt'"):
         gym.make("HypersonicSensorFault-v0", control_period=0.1)
 
 
