@@ -36,6 +36,11 @@ ENV_IDS: dict[str, dict[str, str]] = {
 
 for _env_id, _kwargs in ENV_IDS.items():
     if _env_id not in registry:
-        register(id=_env_id, entry_point="hv_envs.envs:HypersonicEnv", kwargs=dict(_kwargs))
+        register(
+            id=_env_id,
+            entry_point="hv_envs.envs:HypersonicEnv",
+            vector_entry_point="hv_envs.envs.vector:HypersonicVectorEnv",
+            kwargs=dict(_kwargs),
+        )
 
 __all__ = ["ENV_IDS", "__version__"]

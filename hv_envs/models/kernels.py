@@ -177,14 +177,17 @@ def _integrate_row(xr, ur, p, t0, dt, n_sub, dist, k1, k2, k3, k4, tmp):
 def integrate(x, u, p, t0, dt, n_sub, dist):
     """Advance every row of ``x`` (N, n) by ``n_sub`` RK4 steps of ``dt`` with ``u`` (N, 2) held.
 
+    One thread (a parallel loop lost to the single-threaded one on this 2-core machine while
+    anything else ran). ``t0`` (N,) is each vehicle's time at the start (time-varying disturbances);
     ``dist`` = ``[code, scale, angles_in_deg, start_s, length_s, v_trim]`` (code 0: none).
     Returns the new state array; ``x`` is not modified.
     """
-    n = x.shape[1]
+    n_rows, n = x.shape
     out = x.copy()
-    k1, k2, k3, k4, tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    for r in range(x.shape[0]):
-        _integrate_row(out[r], u[r], p, t0, dt, n_sub, dist, k1, k2, k3, k4, tmp)
+    scratch = np.empty((n_rows, 5, n))
+    for r in range(n_rows):
+        w = scratch[r]
+        _integrate_row(out[r], u[r], p, t0[r], dt, n_sub, dist, w[0], w[1], w[2], w[3], w[4])
     return out
 
 

@@ -1,0 +1,93 @@
+"""Batched vector env against N single envs and Pendulum-v1, and SB3 PPO rollout collection.
+
+    python benchmarks/vector_throughput.py [--num-envs 1024] [--steps 200]
+
+Prints vehicle-steps/s of the vector env (``vector_entry_point``), of a loop over N single envs,
+and of Pendulum-v1, all measured in this run, with the ratios; then the wall time of SB3 PPO
+rollout collection with the adapter against ``DummyVecEnv`` at N = 16.
+"""
+
+import argparse
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import hv_envs
+
+
+def vehicle_steps_per_second(env_id: str, n: int, steps: int) -> float:
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", scenario="nominal")
+    venv.reset(seed=0)
+    actions = np.zeros((n, 2), dtype=np.float32)
+    venv.step(actions)
+    start = time.perf_counter()
+    for _ in range(steps):
+        venv.step(actions)
+    return n * steps / (time.perf_counter() - start)
+
+
+def single_steps_per_second(env_id: str, steps: int, **kwargs) -> float:
+    env = gym.make(env_id, **kwargs)
+    env.reset(seed=0)
+    a = np.zeros(env.action_space.shape, dtype=np.float32)
+    start = time.perf_counter()
+    for _ in range(steps):
+        _, _, te, tr, _ = env.step(a)
+        if te or tr:
+            env.reset()
+    return steps / (time.perf_counter() - start)
+
+
+def ppo_rollout_seconds(vec_env, n_steps: int) -> float:
+    from stable_baselines3 import PPO
+
+    model = PPO("MlpPolicy", vec_env, n_steps=n_steps, batch_size=n_steps, n_epochs=1, device="cpu", seed=0)
+    model._setup_learn(total_timesteps=10 * n_steps * vec_env.num_envs)
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Nothing(BaseCallback):
+        def _on_step(self) -> bool:
+            return True
+
+    callback = Nothing()
+    callback.init_callback(model)
+    start = time.perf_counter()
+    model.collect_rollouts(vec_env, callback, model.rollout_buffer, n_steps)
+    return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--num-envs", type=int, default=1024)
+    parser.add_argument("--steps", type=int, default=200)
+    args = parser.parse_args()
+    pendulum = max(single_steps_per_second("Pendulum-v1", 5000) for _ in range(3))
+    print(f"hv-ftc-bench {hv_envs.__version__}; Pendulum-v1 single env: {pendulum:.0f} steps/s")
+    print(
+        f"{'env id':38s} {'N':>5s} {'vector veh-steps/s':>19s} {'x Pendulum':>10s} {'N singles':>10s} {'x singles':>9s}"
+    )
+    for env_id in hv_envs.ENV_IDS:
+        vec = max(vehicle_steps_per_second(env_id, args.num_envs, args.steps) for _ in range(2))
+        single = single_steps_per_second(env_id, 5000, scenario="nominal")
+        print(f"{env_id:38s} {args.num_envs:5d} {vec:19.0f} {vec / pendulum:10.1f} {single:10.0f} {vec / single:9.1f}")
+
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from train.vec_env import make_sb3_vec_env
+
+    n, n_steps = 16, 256
+    env_id = "HypersonicSensorFault-v0"
+    kwargs = {"scenario": "nominal", "observation": "full"}
+    ours = make_sb3_vec_env(env_id, n, **kwargs)
+    dummy = make_vec_env(env_id, n_envs=n, env_kwargs=kwargs)
+    t_ours = min(ppo_rollout_seconds(ours, n_steps) for _ in range(2))
+    t_dummy = min(ppo_rollout_seconds(dummy, n_steps) for _ in range(2))
+    print(
+        f"SB3 PPO rollout, N = {n}, {n_steps} steps each: adapter {t_ours:.3f} s, DummyVecEnv {t_dummy:.3f} s, "
+        f"speed-up {t_dummy / t_ours:.2f}x"
+    )
+
+
+if __name__ == "__main__":
+    main()
