@@ -221,6 +221,10 @@ def train(args: TrainArgs) -> Path:
         "package_version": hv_envs.__version__,
         "git_revision": git_revision(),
     }
+    previous = out / "config.json"
+    earlier_wall = 0.0
+    if args.resume and previous.is_file():
+        earlier_wall = float(json.loads(previous.read_text()).get("wall_time_s") or 0.0)
     (out / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
     started = time.perf_counter()
     try:
@@ -234,7 +238,7 @@ def train(args: TrainArgs) -> Path:
     except KeyboardInterrupt:
         print(f"interrupted at {model.num_timesteps} steps; saving")
     finally:
-        wall = time.perf_counter() - started
+        wall = earlier_wall + time.perf_counter() - started
         model.save(out / "model.zip")
         if isinstance(model.get_env(), VecNormalize):
             vn = model.get_env()

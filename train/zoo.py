@@ -68,6 +68,7 @@ def add(run_dir: Path, name: str) -> Path:
         "seed": config["args"]["seed"],
         "timesteps": config.get("num_timesteps"),
         "wall_time_s": config.get("wall_time_s"),
+        "resumed": bool(config["args"].get("resume")),
         "git_revision": config.get("git_revision"),
         "description": f"{config['args']['algo'].upper()} on {env_id}, trained with faults over the design bounds "
         f"(train.training_env), {config.get('num_timesteps')} steps, seed {config['args']['seed']}",
@@ -105,7 +106,8 @@ def write_card(name: str) -> Path:
         "set drawn from `train.training_env.TRAINING_FAULTS` and a random step command (60 s episodes); held-out "
         "scenarios never seen",
         f"- budget: {card['timesteps']} environment steps, {card['wall_time_s'] / 60:.1f} min wall time on this "
-        "2-core machine (shared with other jobs)",
+        "2-core machine (shared with other jobs)"
+        + (" — accumulated over the resumed segments where recorded" if card.get("resumed") else ""),
         f"- git revision at training: {card['git_revision']}",
         "- learning curve: `learning_curve.png`",
         "",
