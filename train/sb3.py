@@ -10,14 +10,16 @@ design bounds, randomized commands) and ``Monitor``; observations (and, for PPO,
 normalized by ``VecNormalize``, whose statistics are saved with the model. The run directory
 holds TensorBoard and CSV logs, periodic checkpoints, evaluations on a held-out fault set, the
 final ``model.zip``, ``obs_normalization.json``, ``vecnormalize.pkl`` and ``config.json`` (the
-resolved arguments, hyper-parameters, package version and git revision). Ctrl-C saves the
-model; ``--resume`` continues from the latest checkpoint with the step count preserved.
+resolved arguments, hyper-parameters, package version and git revision). Ctrl-C or SIGTERM
+saves the model; ``--resume`` continues from the latest checkpoint with the step count
+preserved.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import signal
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -227,6 +229,11 @@ def train(args: TrainArgs) -> Path:
         earlier_wall = float(json.loads(previous.read_text()).get("wall_time_s") or 0.0)
     (out / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
     started = time.perf_counter()
+
+    def stop(signum, frame):  # SIGTERM (and SIGINT where a background job ignores it) saves like Ctrl-C
+        raise KeyboardInterrupt
+
+    previous_handler = signal.signal(signal.SIGTERM, stop)
     try:
         remaining = max(n_timesteps - model.num_timesteps, 0)
         model.learn(
@@ -238,6 +245,7 @@ def train(args: TrainArgs) -> Path:
     except KeyboardInterrupt:
         print(f"interrupted at {model.num_timesteps} steps; saving")
     finally:
+        signal.signal(signal.SIGTERM, previous_handler)
         wall = earlier_wall + time.perf_counter() - started
         model.save(out / "model.zip")
         if isinstance(model.get_env(), VecNormalize):

@@ -59,6 +59,14 @@ def add(run_dir: Path, name: str) -> Path:
     import hv_envs  # noqa: F401
 
     env_id = config["args"]["env"]
+    # SB3's own clock (time/time_elapsed, restarted by each learn call) covers runs that were
+    # killed before they could record their wall time
+    elapsed = [
+        float(r["time/time_elapsed"])
+        for r in csv.DictReader((run_dir / "logs" / "progress.csv").open())
+        if r.get("time/time_elapsed")
+    ]
+    wall = max(float(config.get("wall_time_s") or 0.0), max(elapsed, default=0.0))
     vehicle = gym.make(env_id).unwrapped.vehicle.name
     card = {
         "algo": config["args"]["algo"],
@@ -67,7 +75,7 @@ def add(run_dir: Path, name: str) -> Path:
         "env_kwargs": config["env_kwargs"],
         "seed": config["args"]["seed"],
         "timesteps": config.get("num_timesteps"),
-        "wall_time_s": config.get("wall_time_s"),
+        "wall_time_s": wall,
         "resumed": bool(config["args"].get("resume")),
         "git_revision": config.get("git_revision"),
         "description": f"{config['args']['algo'].upper()} on {env_id}, trained with faults over the design bounds "
