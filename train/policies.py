@@ -90,7 +90,7 @@ BUILTIN: dict[str, PolicySpec] = {
     "fuzzy_reliable_actuator": PolicySpec(
         "fuzzy_reliable_actuator",
         "Seed 001 T-S fuzzy reliable PDC controller, Theorem 1 (actuator factors in [0.6, 1], rho = 2, "
-        "Omega = 1e-4 I); Theorem 2 (sensor faults) is infeasible on this vehicle",
+        "Omega = 1e-4 I); no certificate was found for Theorem 2 (sensor faults) on this vehicle",
         {"observation": "full"},
         ("crm_rigid", "crm_flexible"),
     ),
