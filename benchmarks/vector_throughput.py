@@ -12,6 +12,7 @@ import time
 
 import gymnasium as gym
 import numpy as np
+from step_throughput import steps_per_second  # the same single-env measurement
 
 import hv_envs
 
@@ -25,18 +26,6 @@ def vehicle_steps_per_second(env_id: str, n: int, steps: int) -> float:
     for _ in range(steps):
         venv.step(actions)
     return n * steps / (time.perf_counter() - start)
-
-
-def single_steps_per_second(env_id: str, steps: int, **kwargs) -> float:
-    env = gym.make(env_id, **kwargs)
-    env.reset(seed=0)
-    a = np.zeros(env.action_space.shape, dtype=np.float32)
-    start = time.perf_counter()
-    for _ in range(steps):
-        _, _, te, tr, _ = env.step(a)
-        if te or tr:
-            env.reset()
-    return steps / (time.perf_counter() - start)
 
 
 def ppo_rollout_seconds(vec_env, n_steps: int) -> float:
@@ -62,14 +51,14 @@ def main() -> None:
     parser.add_argument("--num-envs", type=int, default=1024)
     parser.add_argument("--steps", type=int, default=200)
     args = parser.parse_args()
-    pendulum = max(single_steps_per_second("Pendulum-v1", 5000) for _ in range(3))
+    pendulum = max(steps_per_second("Pendulum-v1", 5000) for _ in range(3))
     print(f"hv-ftc-bench {hv_envs.__version__}; Pendulum-v1 single env: {pendulum:.0f} steps/s")
     print(
         f"{'env id':38s} {'N':>5s} {'vector veh-steps/s':>19s} {'x Pendulum':>10s} {'N singles':>10s} {'x singles':>9s}"
     )
     for env_id in hv_envs.ENV_IDS:
         vec = max(vehicle_steps_per_second(env_id, args.num_envs, args.steps) for _ in range(2))
-        single = single_steps_per_second(env_id, 5000, scenario="nominal")
+        single = steps_per_second(env_id, 5000, scenario="nominal")
         print(f"{env_id:38s} {args.num_envs:5d} {vec:19.0f} {vec / pendulum:10.1f} {single:10.0f} {vec / single:9.1f}")
 
     from stable_baselines3.common.env_util import make_vec_env

@@ -206,11 +206,11 @@ def seed000(out: Path, seeds: int) -> Path:
         "",
         '"The closed-loop control system has satisfactory altitude and velocity tracking in the sensor fault case" '
         "(Figs. 1–4): on our model it holds only without seed 000's disturbance (read with angular entries in "
-        "deg/s). With it, every observer-based design departs within seconds: with h and V as the only measurements "
-        "of an airframe with an unstable pole at +1.69 and a right-half-plane zero at +3.31 rad/s, the estimate of "
-        "alpha, theta and q cannot follow a 1 rad/s disturbance (10 % of its alpha or theta component already "
-        "departs). The full-state LQR with integral action flies it, but its integrators act on measured errors, so "
-        "the true outputs settle at twice the command (nMAE near 0.36).",
+        "deg/s). With it, every observer-based design departs within seconds (table): with h and V as the only "
+        "measurements of an airframe with an unstable pole at +1.69 rad/s (and the right-half-plane transmission "
+        "zero near +3.31 rad/s that DESIGN.md reports), the estimates of alpha, theta and q do not follow a 1 rad/s "
+        "disturbance. The full-state LQR with integral action flies it, but its integrators act on measured errors, "
+        "so the true outputs settle at twice the command (its nMAE in the table).",
         "",
         "Figures (seed 0, without the disturbance): " + ", ".join(f"`{p.name}`" for p in figures),
         "",
@@ -347,6 +347,9 @@ def seed001(out: Path, seeds: int) -> Path:
         plt.close(fig)
         figures.append(path)
 
+    from baselines.fuzzy.reliable import closed_loop_check
+
+    check = closed_loop_check(reliable)
     fit_lines, fit_figure = ts_fit(reliable.ts, out)
     figures.append(fit_figure)
     fast_env = gym.make(cases["actuator"][0], scenario=cases["actuator"][1], control_dt=0.01)
@@ -405,8 +408,8 @@ def seed001(out: Path, seeds: int) -> Path:
         f"control period, the PDC law saturates the inputs in "
         f"{mean('actuator', 'fuzzy reliable (Theorem 1)', 'saturation_fraction'):.0%} of the steps (reliable); at a "
         f"0.01 s control period still {fast['saturation_fraction']:.0%} (score {fast['score']:.3f}, seed 0): the "
-        "gains, not the sampling, make it chatter, and the slowest closed-loop pole (the integral states) sits near "
-        "-0.002 rad/s, so the climb is not tracked |",
+        f"gains, not the sampling, make it chatter; the slowest local closed-loop pole over the fault grid is at "
+        f"{check['local_max_real']:.4f} rad/s, so the climb is hardly tracked |",
         "",
         "Figures: " + ", ".join(f"`{p.name}`" for p in figures),
         "",
