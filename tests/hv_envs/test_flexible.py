@@ -2,8 +2,6 @@
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
-from scipy.linalg import solve_continuous_are
 
 from hv_envs.models import crm, crm_flexible, linearize, make_vehicle, rk4_step
 from hv_envs.models.crm_flexible import PUBLISHED_TRIM, FlexibleCalibration, FlexibleCRMParams
@@ -85,38 +83,10 @@ def test_zero_coupling_follows_the_rigid_model_exactly():
 
 
 def test_rk4_at_env_sim_dt_against_solve_ivp(vehicle):
-    """10 s of closed-loop flight with a varying input; error < 1e-6 of each state's size.
+    """10 s of closed-loop flight with a varying input; error < 1e-6 of each state's size."""
+    from hv_envs.models.flexible_report import rk4_accuracy
 
-    The size of a state is max(max |x_i(t)|, its typical deviation) so that states passing
-    through zero (q, eta_dot) are measured against their typical deviation.
-    """
-    t = vehicle.trim()
-    lm = vehicle.linearize(t)
-    n = lm.A.shape[0]
-    sx = np.asarray(vehicle.state_scales)
-    su = np.array([0.25, 15 * DEG])
-    a, b = lm.A * sx / sx[:, None], lm.B * su / sx[:, None]
-    k_gain = b.T @ solve_continuous_are(a, b, np.diag([1.0] * 5 + [0.0] * (n - 5)), np.eye(2))
-    control_dt = 0.05
-
-    def u_of(x, k):
-        excitation = np.array([0.1 * np.sin(0.025 * k), 0.05 * np.sin(0.065 * k)])
-        return t.u + su * (-k_gain @ ((x - t.x) / sx) + excitation)
-
-    x_ref, x_rk = t.x.copy(), t.x.copy()
-    err, size = np.zeros(n), sx.copy()
-    substeps = round(control_dt / vehicle.default_sim_dt)
-    for k in range(200):
-        u_ref, u_rk = u_of(x_ref, k), u_of(x_rk, k)
-        x_ref = solve_ivp(
-            lambda s, x: vehicle.f(x, u_ref), (0, control_dt), x_ref, method="DOP853", rtol=1e-10, atol=1e-12
-        ).y[:, -1]
-        for _ in range(substeps):
-            x_rk = rk4_step(lambda s, x: vehicle.f(x, u_rk), 0.0, x_rk, vehicle.default_sim_dt)
-        err = np.maximum(err, np.abs(x_rk - x_ref))
-        size = np.maximum(size, np.abs(x_ref))
-    assert np.max(np.abs(x_ref[5::2] - t.x[5::2])) > 1e-4  # the modes were excited
-    assert np.max(err / size) < 1e-6
+    assert rk4_accuracy(vehicle.name) < 1e-6
 
 
 def test_calibration_is_reproducible_and_validates():
