@@ -206,14 +206,14 @@ class HypersonicVectorEnv(gym.vector.VectorEnv):
         if a.shape != self.action_space.shape or not np.all(np.isfinite(a)):
             raise ValueError(f"actions must be a finite array of shape {self.action_space.shape}")
         resetting = np.flatnonzero(self._needs_reset)
-        a = np.clip(a, -1.0, 1.0)
+        a = np.minimum(np.maximum(a, -1.0), 1.0)
         t0 = self._t.copy()
         u_cmd = self._u_trim + a * self._half
         u = u_cmd.copy()
         for batch in self._faults:
             if batch.target == "actuator":
                 u[:, batch.index] = batch.apply(t0, u[:, batch.index])
-        np.clip(u, self._lo, self._hi, out=u)
+        np.minimum(np.maximum(u, self._lo, out=u), self._hi, out=u)
         x = kernels.integrate(self._x, u, self._packed, t0, base.sim_dt, base.n_substeps, self._dist)
         self._steps += 1
         self._t = self._steps * base.control_dt
@@ -270,18 +270,20 @@ class HypersonicVectorEnv(gym.vector.VectorEnv):
 
     def _departure(self, x: np.ndarray) -> np.ndarray:
         env = self.template.envelope
-        out = np.full(self.num_envs, None, dtype=object)
         h, v, alpha = x[:, RigidState.H], x[:, RigidState.V], np.degrees(x[:, RigidState.ALPHA])
         p = getattr(self.template.vehicle.params, "rigid", self.template.vehicle.params)
         q_bar = 0.5 * p.rho_0 * np.exp(-(h - p.h_0) / p.h_s) * v * v
-        checks = (
-            ("dynamic_pressure_out_of_envelope", ~((q_bar >= env.q_bar_psf[0]) & (q_bar <= env.q_bar_psf[1]))),
-            ("airspeed_out_of_envelope", ~((v >= env.V_ftps[0]) & (v <= env.V_ftps[1]))),
-            ("altitude_out_of_envelope", ~((h >= env.h_ft[0]) & (h <= env.h_ft[1]))),
-            ("alpha_out_of_envelope", ~((alpha >= env.alpha_deg[0]) & (alpha <= env.alpha_deg[1]))),
+        checks = (  # the single env's order: the first failing check names the departure
             ("non_finite_state", ~np.isfinite(x.sum(axis=1))),
+            ("alpha_out_of_envelope", ~((alpha >= env.alpha_deg[0]) & (alpha <= env.alpha_deg[1]))),
+            ("altitude_out_of_envelope", ~((h >= env.h_ft[0]) & (h <= env.h_ft[1]))),
+            ("airspeed_out_of_envelope", ~((v >= env.V_ftps[0]) & (v <= env.V_ftps[1]))),
+            ("dynamic_pressure_out_of_envelope", ~((q_bar >= env.q_bar_psf[0]) & (q_bar <= env.q_bar_psf[1]))),
         )
-        for reason, mask in checks:  # reverse priority: the single env's first failing check wins
+        out = np.full(self.num_envs, None, dtype=object)
+        if not any(mask.any() for _, mask in checks):
+            return out
+        for reason, mask in reversed(checks):
             out[mask] = reason
         return out
 
@@ -303,7 +305,7 @@ class HypersonicVectorEnv(gym.vector.VectorEnv):
         if base.include_last_action:
             parts.append(self._last_action)
         obs = np.concatenate(parts, axis=1) * base._obs_inv_scales
-        np.clip(obs, -OBS_LIMIT, OBS_LIMIT, out=obs)
+        np.minimum(np.maximum(obs, -OBS_LIMIT, out=obs), OBS_LIMIT, out=obs)
         return obs.astype(np.float32)
 
     def _infos(self, reward: np.ndarray, termination: Any, u_cmd=None, u=None, terms=None) -> dict[str, Any]:
