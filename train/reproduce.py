@@ -155,6 +155,14 @@ def seed000(out: Path, seeds: int) -> Path:
     diag_nom = [f for i, f in enumerate(factors) if ok_nom[i, i]]
     v = ftc.result.verification
     search = best_spectral_abscissa(ftc.plant, ftc.result.gains["Am"], ftc.result.gains["Bm"], np.diag([0.5, 0.5]))
+    from baselines.exceptions import SynthesisInfeasible
+    from baselines.observer_ftc import theorem2
+
+    try:
+        theorem2(ftc.plant, ftc.result.gains["Am"], ftc.result.gains["Bm"], np.diag([0.5, 0.5]), eta=0.8)
+        at_08 = "feasible"
+    except SynthesisInfeasible as err:
+        at_08 = f"infeasible (status {err.status!r})"
 
     def summary(metrics: list[dict[str, float]]) -> str:
         dep = sum(m["departed"] for m in metrics)
@@ -179,8 +187,8 @@ def seed000(out: Path, seeds: int) -> Path:
         "|---|---|",
         f"| A_m (printed) is Hurwitz | **no**: its eigenvalues are {', '.join(f'{e:.4g}' for e in am_eig)} |",
         "| Theorem 2's LMIs (25)–(26) give K, L for F = 0.5 I, eta = 0.8 | **no**: re-derived (5 corrections, "
-        "`baselines/observer_ftc.py`), they are infeasible on this vehicle for eta = 0.8 and for any eta "
-        f"(`SynthesisInfeasible`: {ftc.theorem2_failure.split(':')[0]}) |",
+        f"`baselines/observer_ftc.py`), at eta = 0.8 they are {at_08}; with eta minimized, "
+        f"`SynthesisInfeasible`: {ftc.theorem2_failure.split(':')[0]} |",
         "| eta = 0.8 is attainable for (20) | **no** for any design: x~ contains x_m, and a reference model with unit "
         "DC gain has a norm of at least 1 from delta to x_m |",
         "| seed 000's observer (y_hat = C x_hat) gives a stable loop (19) at F = 0.5 I | **no** stabilizing gains "
