@@ -26,6 +26,7 @@ import numpy as np
 import hv_envs
 from hv_envs.faults import get_scenario
 from hv_envs.metrics import EpisodeLog, episode_metrics
+from hv_envs.models.crm import RigidState
 
 __all__ = ["Job", "evaluate", "git_revision", "run_episode", "run_job"]
 
@@ -88,7 +89,7 @@ def run_episode(
         rows["ref"].append(info["reference"])
         rows["cmd"].append(info["command"])
         rows["a"].append(action)
-        rows["alpha"].append(x[2] - trim[2])
+        rows["alpha"].append(x[RigidState.ALPHA] - trim[RigidState.ALPHA])
         rows["qbar"].append(base._q_bar(x) if np.all(np.isfinite(x)) else np.nan)
         rows["u"].append(info["u_applied"])
         if terminated or truncated:
@@ -119,7 +120,7 @@ def run_episode(
     return log, trace
 
 
-#: Policy factories by name, filled by :mod:`train.policies` (imported lazily in workers).
+#: Policies built in this process, per (policy, env id, env kwargs): designs are solved once per worker.
 _POLICY_CACHE: dict[str, Any] = {}
 
 

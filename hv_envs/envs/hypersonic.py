@@ -13,6 +13,7 @@ from gymnasium import spaces
 
 from hv_envs.faults import Fault, FaultSpec, Scenario, build_fault, get_scenario
 from hv_envs.models import LinearModel, TrimPoint, Vehicle, kernels, make_vehicle, rk4_step
+from hv_envs.models.atmosphere import dynamic_pressure
 from hv_envs.models.crm import RigidState
 from hv_envs.models.vehicle import CRM_TRIM_H_FT, CRM_TRIM_V_FTPS
 from hv_envs.tasks import (
@@ -605,10 +606,7 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
         return None
 
     def _q_bar(self, x: np.ndarray) -> float:
-        p = self.vehicle.params
-        rigid = getattr(p, "rigid", p)
-        rho = rigid.rho_0 * math.exp(-(x[RigidState.H] - rigid.h_0) / rigid.h_s)
-        return 0.5 * rho * x[RigidState.V] ** 2
+        return float(dynamic_pressure(x[RigidState.H], x[RigidState.V], self.vehicle.params))
 
     def _info(self, terms: dict[str, float], termination: str | None) -> dict[str, Any]:
         # every array is fresh: the env keeps no reference to what it hands out (u_commanded

@@ -23,6 +23,7 @@ from gymnasium.vector.utils import batch_space
 
 from hv_envs.envs.hypersonic import OBS_LIMIT, HypersonicEnv
 from hv_envs.models import kernels
+from hv_envs.models.atmosphere import dynamic_pressure
 from hv_envs.models.crm import RigidState
 
 __all__ = ["HypersonicVectorEnv"]
@@ -271,8 +272,7 @@ class HypersonicVectorEnv(gym.vector.VectorEnv):
     def _departure(self, x: np.ndarray) -> np.ndarray:
         env = self.template.envelope
         h, v, alpha = x[:, RigidState.H], x[:, RigidState.V], np.degrees(x[:, RigidState.ALPHA])
-        p = getattr(self.template.vehicle.params, "rigid", self.template.vehicle.params)
-        q_bar = 0.5 * p.rho_0 * np.exp(-(h - p.h_0) / p.h_s) * v * v
+        q_bar = dynamic_pressure(h, v, self.template.vehicle.params)
         checks = (  # the single env's order: the first failing check names the departure
             ("non_finite_state", ~np.isfinite(x.sum(axis=1))),
             ("alpha_out_of_envelope", ~((alpha >= env.alpha_deg[0]) & (alpha <= env.alpha_deg[1]))),

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["exponential_density"]
+__all__ = ["dynamic_pressure", "exponential_density"]
 
 
 def exponential_density(h: np.ndarray, rho_0: float, h_0: float, h_s: float) -> np.ndarray:
@@ -27,3 +29,20 @@ def exponential_density(h: np.ndarray, rho_0: float, h_0: float, h_s: float) -> 
         Density, same shape as ``h``.
     """
     return rho_0 * np.exp(-(np.asarray(h) - h_0) / h_s)
+
+
+def dynamic_pressure(h: np.ndarray, v: np.ndarray, params) -> np.ndarray:
+    """Dynamic pressure ``q_bar = rho(h) V^2 / 2`` (lbf/ft^2) of a CRM parameter set.
+
+    The envelope checks of the envs use it; the compiled kernels evaluate the same law inline.
+
+    Parameters
+    ----------
+    h : array_like, ft
+    v : array_like, ft/s
+    params : CRMParams or FlexibleCRMParams
+    """
+    rigid = getattr(params, "rigid", params)
+    if isinstance(h, float) and isinstance(v, float):  # the env's per-step check: math beats numpy on scalars
+        return 0.5 * rigid.rho_0 * math.exp(-(h - rigid.h_0) / rigid.h_s) * v * v
+    return 0.5 * exponential_density(h, rigid.rho_0, rigid.h_0, rigid.h_s) * np.asarray(v) ** 2

@@ -125,3 +125,15 @@ def test_dynamics_batched_equals_single(vehicle):
 def test_params_validate():
     with pytest.raises(ValueError, match="mass"):
         CRMParams(mass=-1.0)
+
+
+def test_dynamic_pressure_matches_the_kernel_scalar_and_batched():
+    from hv_envs.models.atmosphere import dynamic_pressure
+
+    p = CRMParams()
+    kernel = crm.forces(PUBLISHED_X, PUBLISHED_U, p)["q_bar"]
+    assert dynamic_pressure(float(PUBLISHED_X[0]), float(PUBLISHED_X[1]), p) == pytest.approx(kernel, rel=1e-14)
+    hs, vs = np.array([80_000.0, 85_000.0]), np.array([7000.0, 7702.0808])
+    np.testing.assert_allclose(
+        dynamic_pressure(hs, vs, p), crm.forces(np.column_stack([hs, vs, np.zeros((2, 3))]), PUBLISHED_U, p)["q_bar"]
+    )
