@@ -2,8 +2,9 @@
 
     python benchmarks/vector_throughput.py [--num-envs 1024] [--steps 200]
 
-Prints vehicle-steps/s of the vector env (``vector_entry_point``), of a loop over N single envs,
-and of Pendulum-v1, all measured in this run, with the ratios; then the wall time of SB3 PPO
+Prints vehicle-steps/s of the vector env (``vector_entry_point``, on one thread and on all of
+numba's threads), of a loop over N single envs, and of Pendulum-v1, all measured in this run,
+with the ratios; then the wall time of SB3 PPO
 rollout collection with the adapter against ``DummyVecEnv`` at N = 16.
 """
 
@@ -11,14 +12,17 @@ import argparse
 import time
 
 import gymnasium as gym
+import numba
 import numpy as np
 from step_throughput import steps_per_second  # the same single-env measurement
 
 import hv_envs
 
 
-def vehicle_steps_per_second(env_id: str, n: int, steps: int) -> float:
-    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", scenario="nominal")
+def vehicle_steps_per_second(env_id: str, n: int, steps: int, threads: int = 1) -> float:
+    venv = gym.make_vec(
+        env_id, num_envs=n, vectorization_mode="vector_entry_point", scenario="nominal", num_threads=threads
+    )
     venv.reset(seed=0)
     actions = np.zeros((n, 2), dtype=np.float32)
     venv.step(actions)
@@ -54,12 +58,17 @@ def main() -> None:
     pendulum = max(steps_per_second("Pendulum-v1", 5000) for _ in range(3))
     print(f"hv-ftc-bench {hv_envs.__version__}; Pendulum-v1 single env: {pendulum:.0f} steps/s")
     print(
-        f"{'env id':38s} {'N':>5s} {'vector veh-steps/s':>19s} {'x Pendulum':>10s} {'N singles':>10s} {'x singles':>9s}"
+        f"{'env id':38s} {'N':>5s} {'threads':>7s} {'vector veh-steps/s':>19s} {'x Pendulum':>10s} "
+        f"{'N singles':>10s} {'x singles':>9s}"
     )
     for env_id in hv_envs.ENV_IDS:
-        vec = max(vehicle_steps_per_second(env_id, args.num_envs, args.steps) for _ in range(2))
         single = steps_per_second(env_id, 5000, scenario="nominal")
-        print(f"{env_id:38s} {args.num_envs:5d} {vec:19.0f} {vec / pendulum:10.1f} {single:10.0f} {vec / single:9.1f}")
+        for threads in sorted({1, numba.config.NUMBA_NUM_THREADS}):
+            vec = max(vehicle_steps_per_second(env_id, args.num_envs, args.steps, threads) for _ in range(3))
+            print(
+                f"{env_id:38s} {args.num_envs:5d} {threads:7d} {vec:19.0f} {vec / pendulum:10.1f} {single:10.0f} "
+                f"{vec / single:9.1f}"
+            )
 
     from stable_baselines3.common.env_util import make_vec_env
 

@@ -186,6 +186,9 @@ def train(args: TrainArgs) -> Path:
         formats.append("tensorboard")
     except ImportError:
         pass
+    progress = out / "logs" / "progress.csv"
+    if args.resume and progress.is_file():  # SB3's CSV logger truncates: keep the earlier segment's log
+        progress.rename(progress.with_name(f"progress_until_{model.num_timesteps}.csv"))
     model.set_logger(configure(str(out / "logs"), formats))
 
     eval_env = None

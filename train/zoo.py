@@ -24,13 +24,21 @@ from train.policies import ZOO_DIR
 __all__ = ["add", "write_card"]
 
 
-def _learning_curve(progress: Path, out: Path) -> None:
+def _progress_rows(run_dir: Path) -> list[dict[str, str]]:
+    """Every logged row of a run, resumed segments included (``progress_until_<steps>.csv``)."""
+    rows = []
+    for path in (run_dir / "logs").glob("progress*.csv"):
+        rows.extend({**row, "_segment": path.name} for row in csv.DictReader(path.open()))
+    return sorted(rows, key=lambda r: float(r.get("time/total_timesteps") or 0.0))
+
+
+def _learning_curve(run_dir: Path, out: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = [r for r in csv.DictReader(progress.open()) if r.get("rollout/ep_rew_mean")]
+    rows = [r for r in _progress_rows(run_dir) if r.get("rollout/ep_rew_mean")]
     steps = np.array([float(r["time/total_timesteps"]) for r in rows])
     reward = np.array([float(r["rollout/ep_rew_mean"]) for r in rows])
     length = np.array([float(r["rollout/ep_len_mean"]) for r in rows])
@@ -53,20 +61,20 @@ def add(run_dir: Path, name: str) -> Path:
     for filename in ("model.zip", "obs_normalization.json", "config.json"):
         if (run_dir / filename).is_file():
             shutil.copy(run_dir / filename, target / filename)
-    _learning_curve(run_dir / "logs" / "progress.csv", target / "learning_curve.png")
+    _learning_curve(run_dir, target / "learning_curve.png")
     import gymnasium as gym
 
     import hv_envs  # noqa: F401
 
     env_id = config["args"]["env"]
-    # SB3's own clock (time/time_elapsed, restarted by each learn call) covers runs that were
+    # SB3's own clock (time/time_elapsed, restarted by each learn call) covers segments that were
     # killed before they could record their wall time
-    elapsed = [
-        float(r["time/time_elapsed"])
-        for r in csv.DictReader((run_dir / "logs" / "progress.csv").open())
-        if r.get("time/time_elapsed")
-    ]
-    wall = max(float(config.get("wall_time_s") or 0.0), max(elapsed, default=0.0))
+    segments: dict[str, float] = {}
+    for row in _progress_rows(run_dir):
+        if row.get("time/time_elapsed"):
+            segment = row.get("_segment", "")
+            segments[segment] = max(segments.get(segment, 0.0), float(row["time/time_elapsed"]))
+    wall = max(float(config.get("wall_time_s") or 0.0), sum(segments.values()))
     vehicle = gym.make(env_id).unwrapped.vehicle.name
     card = {
         "algo": config["args"]["algo"],

@@ -192,7 +192,9 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Version History
 
-    * v0: initial release.
+    * v0: initial release. Before the first tagged release the ``last_action`` entries reported
+      the action of the step before the previous one (fixed; the zoo agents trained with that
+      lag were re-evaluated with the fix).
 
     ## Example
 
@@ -487,6 +489,7 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
         self._prefilter.step(self._level)
 
         termination = self._departure(x)
+        self._last_action = (a0, a1)  # before the observation, which reports the action just applied
         weights = self.reward_weights
         ref_h, ref_v = self._prefilter.y
         (ih, iv), (xh, xv), (sh, sv) = self._output_idx_list, self._output_trim, self._output_scale_list
@@ -503,7 +506,6 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
             e_h = e_h if math.isfinite(e_h) else OBS_LIMIT
             e_v = e_v if math.isfinite(e_v) else OBS_LIMIT
             departure = -weights.departure_per_step * (self._max_steps - self._step_count)
-        self._last_action = (a0, a1)
         limit = OBS_LIMIT * OBS_LIMIT
         terms = {
             "tracking_h": -weights.h * min(e_h * e_h, limit),

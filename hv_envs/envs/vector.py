@@ -14,6 +14,7 @@ Faults act per vehicle through vectorized versions of the kinds of
 
 from __future__ import annotations
 
+import contextlib
 import math
 from typing import Any
 
@@ -23,10 +24,131 @@ from gymnasium.vector.utils import batch_space
 
 from hv_envs.envs.hypersonic import OBS_LIMIT, HypersonicEnv
 from hv_envs.models import kernels
-from hv_envs.models.atmosphere import dynamic_pressure
 from hv_envs.models.crm import RigidState
+from hv_envs.models.kernels import njit, prange
 
 __all__ = ["HypersonicVectorEnv"]
+
+#: Departure reasons by the scoring kernel's code (0: none), in the single env's order of checks.
+DEPARTURE_REASONS = (
+    None,
+    "non_finite_state",
+    "alpha_out_of_envelope",
+    "altitude_out_of_envelope",
+    "airspeed_out_of_envelope",
+    "dynamic_pressure_out_of_envelope",
+)
+_INTEGRAL_CODES = {"none": 0, "measured": 1, "true_sensed": 2}
+
+
+@njit(cache=True, parallel=True)
+def _score_rows(x, measured, t0, steps, max_steps, times, levels, pf, ad, bd, x_trim, idx, scales, cfg,
+                integral, sensed_gain, last_action, inv_scales, codes, terms, reward, obs):  # fmt: skip
+    """Everything the single env does after integrating, for every vehicle, in one compiled loop.
+
+    Per row: the command level in force at ``t0`` and one prefilter step (``pf`` (N, 2, 2) in
+    place), the departure check (``codes``: index into :data:`DEPARTURE_REASONS`), the true
+    tracking errors, the error integral (in place), the reward terms ``[h, V, effort, departure]``
+    and their sum, and the observation (scaled, clipped, float32). ``idx`` = ``[i_h, i_V,
+    first measured state, number measured, integral code, include last action]``; ``cfg`` =
+    ``[level tolerance, control_dt, w_h, w_V, w_effort, w_departure, alpha (deg) lo, hi, h lo, hi,
+    V lo, hi, q_bar lo, hi, rho_0, h_0, h_s, observation limit]``. The arithmetic is the single
+    env's, term by term (equality to 1e-12 is tested).
+    """
+    n_rows, n = x.shape
+    ih, iv, first, n_meas, integral_code, with_action = idx[0], idx[1], idx[2], idx[3], idx[4], idx[5]
+    tol, dt, limit = cfg[0], cfg[1], cfg[17]
+    for r in prange(n_rows):
+        t = t0[r]
+        k = -1
+        for j in range(times.shape[0]):
+            if t + tol >= times[j]:
+                k = j
+        for j in range(2):
+            level = levels[r, k, j] if k >= 0 else 0.0
+            y, d = pf[r, j, 0], pf[r, j, 1]
+            pf[r, j, 0] = ad[0, 0] * y + ad[0, 1] * d + bd[0] * level
+            pf[r, j, 1] = ad[1, 0] * y + ad[1, 1] * d + bd[1] * level
+        ref_h, ref_v = pf[r, 0, 0], pf[r, 1, 0]
+        total = 0.0
+        for i in range(n):
+            total += x[r, i]
+        h, v, alpha_deg = x[r, RigidState.H], x[r, RigidState.V], math.degrees(x[r, RigidState.ALPHA])
+        code = 0
+        if not math.isfinite(total):
+            code = 1
+        elif not cfg[6] <= alpha_deg <= cfg[7]:
+            code = 2
+        elif not cfg[8] <= h <= cfg[9]:
+            code = 3
+        elif not cfg[10] <= v <= cfg[11]:
+            code = 4
+        elif not cfg[12] <= 0.5 * cfg[14] * math.exp(-(h - cfg[15]) / cfg[16]) * v * v <= cfg[13]:
+            code = 5
+        codes[r] = code
+        e_h = (x[r, ih] - x_trim[ih] - ref_h) / scales[0]
+        e_v = (x[r, iv] - x_trim[iv] - ref_v) / scales[1]
+        e_h = e_h if math.isfinite(e_h) else limit
+        e_v = e_v if math.isfinite(e_v) else limit
+        a0, a1 = last_action[r, 0], last_action[r, 1]
+        terms[r, 0] = -cfg[2] * min(e_h * e_h, limit * limit)
+        terms[r, 1] = -cfg[3] * min(e_v * e_v, limit * limit)
+        terms[r, 2] = -cfg[4] * (a0 * a0 + a1 * a1)
+        terms[r, 3] = -cfg[5] * (max_steps[r] - steps[r]) if code else 0.0
+        reward[r] = terms[r, 0] + terms[r, 1] + terms[r, 2] + terms[r, 3]
+        if code:
+            continue  # the caller keeps the last observation of a departed vehicle
+        if integral_code == 1:
+            integral[r, 0] += dt * (measured[r, ih] - x_trim[ih] - ref_h)
+            integral[r, 1] += dt * (measured[r, iv] - x_trim[iv] - ref_v)
+        elif integral_code == 2:
+            integral[r, 0] += dt * (x[r, ih] - x_trim[ih] - ref_h)
+            integral[r, 1] += dt * (x[r, iv] - x_trim[iv] - ref_v)
+        for i in range(n_meas):
+            obs[r, i] = _clip((measured[r, first + i] - x_trim[first + i]) * inv_scales[i], limit)
+        c = n_meas
+        obs[r, c] = _clip(ref_h * inv_scales[c], limit)
+        obs[r, c + 1] = _clip(ref_v * inv_scales[c + 1], limit)
+        obs[r, c + 2] = _clip((measured[r, ih] - x_trim[ih] - ref_h) * inv_scales[c + 2], limit)
+        obs[r, c + 3] = _clip((measured[r, iv] - x_trim[iv] - ref_v) * inv_scales[c + 3], limit)
+        c += 4
+        if integral_code:
+            for j in range(2):
+                value = integral[r, j] * sensed_gain[r, j] if integral_code == 2 else integral[r, j]
+                obs[r, c + j] = _clip(value * inv_scales[c + j], limit)
+            c += 2
+        if with_action:
+            obs[r, c] = _clip(a0 * inv_scales[c], limit)
+            obs[r, c + 1] = _clip(a1 * inv_scales[c + 1], limit)
+
+
+@njit(cache=True, inline="always")
+def _clip(value, limit):
+    return min(max(value, -limit), limit)
+
+
+def _max_threads() -> int:
+    try:
+        import numba
+    except ImportError:  # pragma: no cover - exercised only without numba
+        return 1
+    return numba.config.NUMBA_NUM_THREADS
+
+
+@contextlib.contextmanager
+def _threads(count: int):
+    """Run the compiled kernels inside on ``count`` threads, then restore the caller's setting."""
+    try:
+        import numba
+    except ImportError:  # pragma: no cover - exercised only without numba
+        yield
+        return
+    previous = numba.get_num_threads()
+    numba.set_num_threads(count)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(previous)
 
 
 class _FaultBatch:
@@ -90,15 +212,25 @@ class HypersonicVectorEnv(gym.vector.VectorEnv):
     ----------
     num_envs : int
         Number of vehicles.
+    num_threads : int
+        Threads of the compiled step (numba). 1 by default: a parallel region stalls when the
+        cores are busy with anything else (a training's torch threads, other envs), and the
+        rigid step is too short for a second thread to pay; on an idle machine the flexible
+        vehicles (10 RK4 sub-steps per step) gain from more (``benchmarks/vector_throughput.py``).
+        Every thread count gives the same trajectories bit for bit.
     **kwargs
         Any :class:`HypersonicEnv` keyword (``render_mode`` excepted).
     """
 
     metadata = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int, **kwargs: Any) -> None:
+    def __init__(self, num_envs: int, num_threads: int = 1, **kwargs: Any) -> None:
         if not (isinstance(num_envs, int) and num_envs >= 1):
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        max_threads = _max_threads()
+        if not (isinstance(num_threads, int) and 1 <= num_threads <= max_threads):
+            raise ValueError(f"num_threads must be an integer in [1, {max_threads}], got {num_threads!r}")
+        self.num_threads = num_threads
         if kwargs.get("render_mode") is not None:
             raise ValueError("render_mode is not supported by the vector env; use the single env")
         self.num_envs = num_envs
@@ -118,6 +250,17 @@ class HypersonicVectorEnv(gym.vector.VectorEnv):
         self._out = list(base.vehicle.output_states)
         self._packed = base.vehicle.params.packed
         self._needs_reset = np.ones(num_envs, dtype=bool)
+        (ih, iv), measured = self._out, base._measured_slice
+        self._score_idx = np.array(
+            [ih, iv, measured.start, measured.stop - measured.start, _INTEGRAL_CODES[base.integral_mode],
+             int(base.include_last_action)], dtype=np.int64,
+        )  # fmt: skip
+        w, env = base.reward_weights, base.envelope
+        rigid = getattr(base.vehicle.params, "rigid", base.vehicle.params)
+        self._score_cfg = np.array(
+            [1e-9 * base.control_dt, base.control_dt, w.h, w.V, w.effort, w.departure_per_step, *env.alpha_deg,
+             *env.h_ft, *env.V_ftps, *env.q_bar_psf, rigid.rho_0, rigid.h_0, rigid.h_s, OBS_LIMIT], dtype=float,
+        )  # fmt: skip
 
     # ---------------------------------------------------------------------------- reset
 
@@ -148,6 +291,7 @@ class HypersonicVectorEnv(gym.vector.VectorEnv):
             self._faults = [_FaultBatch([env._faults[k] for env in self.envs]) for k in range(len(base._faults))]
             self._dist = base._dist_args
             self._last_obs = np.zeros((n, *base.observation_space.shape), dtype=np.float32)
+            self._unit_gain = np.ones((n, 2))
         for i in rows:
             env = self.envs[i]
             self._x[i] = env._x
@@ -215,38 +359,31 @@ class HypersonicVectorEnv(gym.vector.VectorEnv):
             if batch.target == "actuator":
                 u[:, batch.index] = batch.apply(t0, u[:, batch.index])
         np.minimum(np.maximum(u, self._lo, out=u), self._hi, out=u)
-        x = kernels.integrate(self._x, u, self._packed, t0, base.sim_dt, base.n_substeps, self._dist)
-        self._steps += 1
-        self._t = self._steps * base.control_dt
-        self._x = x
-        for batch in self._faults:
-            batch.advance(base.control_dt)
-        level = self._levels_at(t0)
-        pf = self._prefilter
-        pf[:] = pf @ self._ad.T + level[:, :, None] * self._bd[None, None, :]
-        ref = pf[:, :, 0]
-        termination = self._departure(x)
-        departed = termination != None  # noqa: E711  (object array of str / None)
-        err_true = (x[:, self._out] - self._x_trim[self._out] - ref) / base._output_scales
-        err_true = np.where(np.isfinite(err_true), err_true, OBS_LIMIT)
-        measured = self._measure(x)
-        if base.integral_mode == "measured":
-            self._integral += base.control_dt * (measured[:, self._out] - self._x_trim[self._out] - ref)
-        elif base.integral_mode == "true_sensed":
-            self._integral += base.control_dt * (x[:, self._out] - self._x_trim[self._out] - ref)
+        with _threads(self.num_threads):
+            x = kernels.integrate(self._x, u, self._packed, t0, base.sim_dt, base.n_substeps, self._dist)
+            self._steps += 1
+            self._t = self._steps * base.control_dt
+            self._x = x
+            for batch in self._faults:
+                batch.advance(base.control_dt)
+            measured = self._measure(x)
+            n = self.num_envs
+            codes = np.empty(n, dtype=np.int8)
+            terms = np.empty((n, 4))
+            reward = np.empty(n)
+            obs = np.empty((n, *self.single_observation_space.shape), dtype=np.float32)
+            _score_rows(
+                x, measured, t0, self._steps, self._max_steps, self._times, self._levels, self._prefilter,
+                self._ad, self._bd, self._x_trim, self._score_idx, base._output_scales, self._score_cfg,
+                self._integral, self._sensed_gain(), a, base._obs_inv_scales, codes, terms, reward, obs,
+            )  # fmt: skip
         self._last_action = a
-        w = base.reward_weights
-        limit = OBS_LIMIT * OBS_LIMIT
-        terms = {
-            "tracking_h": -w.h * np.minimum(err_true[:, 0] ** 2, limit),
-            "tracking_V": -w.V * np.minimum(err_true[:, 1] ** 2, limit),
-            "effort": -w.effort * np.sum(a * a, axis=1),
-            "departure": np.where(departed, -w.departure_per_step * (self._max_steps - self._steps), 0.0),
-        }
-        reward = terms["tracking_h"] + terms["tracking_V"] + terms["effort"] + terms["departure"]
-        obs = self._observation(measured)
+        departed = codes > 0
+        termination = np.full(n, None, dtype=object)
         if departed.any():  # the single env keeps its last finite observation
+            termination[departed] = np.asarray(DEPARTURE_REASONS, dtype=object)[codes[departed]]
             obs[departed] = self._last_obs[departed]
+        terms = {name: terms[:, j] for j, name in enumerate(("tracking_h", "tracking_V", "effort", "departure"))}
         truncated = ~departed & (self._steps >= self._max_steps)
         terminated = departed.copy()
         self._last_obs = obs.copy()
@@ -263,50 +400,32 @@ class HypersonicVectorEnv(gym.vector.VectorEnv):
         self._needs_reset = terminated | truncated
         return obs, reward, terminated, truncated, self._infos(reward, termination, u_cmd, u, terms)
 
-    def _levels_at(self, t: np.ndarray) -> np.ndarray:
-        k = np.searchsorted(self._times, t + 1e-9 * self.template.control_dt, side="right") - 1
-        out = self._levels[np.arange(self.num_envs), np.maximum(k, 0)]
-        out[k < 0] = 0.0
-        return out
-
-    def _departure(self, x: np.ndarray) -> np.ndarray:
-        env = self.template.envelope
-        h, v, alpha = x[:, RigidState.H], x[:, RigidState.V], np.degrees(x[:, RigidState.ALPHA])
-        q_bar = dynamic_pressure(h, v, self.template.vehicle.params)
-        checks = (  # the single env's order: the first failing check names the departure
-            ("non_finite_state", ~np.isfinite(x.sum(axis=1))),
-            ("alpha_out_of_envelope", ~((alpha >= env.alpha_deg[0]) & (alpha <= env.alpha_deg[1]))),
-            ("altitude_out_of_envelope", ~((h >= env.h_ft[0]) & (h <= env.h_ft[1]))),
-            ("airspeed_out_of_envelope", ~((v >= env.V_ftps[0]) & (v <= env.V_ftps[1]))),
-            ("dynamic_pressure_out_of_envelope", ~((q_bar >= env.q_bar_psf[0]) & (q_bar <= env.q_bar_psf[1]))),
-        )
-        out = np.full(self.num_envs, None, dtype=object)
-        if not any(mask.any() for _, mask in checks):
-            return out
-        for reason, mask in reversed(checks):
-            out[mask] = reason
-        return out
-
     def _observation(self, measured: np.ndarray) -> np.ndarray:
         base = self.template
         ref = self._prefilter[:, :, 0]
         dev = measured - self._x_trim
         parts = [dev[:, base._measured_slice], ref, dev[:, self._out] - ref]
-        if base.integral_mode != "none":
-            if base.integral_mode == "measured":
-                parts.append(self._integral)
-            else:
-                sensed = self._integral.copy()
-                for batch in self._faults:
-                    if batch.target == "sensor" and batch.kind == "gain" and batch.index in self._out:
-                        j = self._out.index(batch.index)
-                        sensed[:, j] *= 1.0 + batch.severity(self._t) * (batch.value - 1.0)
-                parts.append(sensed)
+        if base.integral_mode == "measured":
+            parts.append(self._integral)
+        elif base.integral_mode == "true_sensed":
+            parts.append(self._integral * self._sensed_gain())
         if base.include_last_action:
             parts.append(self._last_action)
         obs = np.concatenate(parts, axis=1) * base._obs_inv_scales
         np.minimum(np.maximum(obs, -OBS_LIMIT, out=obs), OBS_LIMIT, out=obs)
         return obs.astype(np.float32)
+
+    def _sensed_gain(self) -> np.ndarray:
+        """(N, 2) factors of the sensor gain faults on h and V now (``true_sensed`` integrals)."""
+        gain = self._unit_gain
+        if self.template.integral_mode != "true_sensed":
+            return gain
+        for batch in self._faults:
+            if batch.target == "sensor" and batch.kind == "gain" and batch.index in self._out:
+                gain = gain.copy() if gain is self._unit_gain else gain
+                j = self._out.index(batch.index)
+                gain[:, j] *= 1.0 + batch.severity(self._t) * (batch.value - 1.0)
+        return gain
 
     def _infos(self, reward: np.ndarray, termination: Any, u_cmd=None, u=None, terms=None) -> dict[str, Any]:
         info = {

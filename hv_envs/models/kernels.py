@@ -20,13 +20,15 @@ import math
 import numpy as np
 
 try:  # numba is a dependency; the fallback keeps the package importable without it
-    from numba import njit
+    from numba import njit, prange
 except ImportError:  # pragma: no cover - exercised only without numba
 
     def njit(*args, **kwargs):
         if args and callable(args[0]):
             return args[0]
         return lambda f: f
+
+    prange = range
 
 
 __all__ = [
@@ -45,7 +47,7 @@ N_RIGID_PARAMS = 29
 DISTURBANCE_CODES = {"none": 0, "seed000": 1, "gust": 2}
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _forces_row(x, u, p):
     """Dynamic pressure, lift, drag, thrust and pitching moment of one vehicle (lbf/ft, ft*lbf/ft)."""
     rho0, h0, hs = p[6], p[7], p[8]
@@ -73,7 +75,7 @@ def _forces_row(x, u, p):
     return q_bar, qs * c_l, qs * c_d, thrust, p[4] * thrust + qs * p[3] * c_m
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _derivative_row(x, u, p, out):
     """Derivative of one vehicle; ``x`` (5 + 2 n_modes,), ``u`` (2,), ``p`` packed parameters."""
     mass, iyy, g = p[0], p[1], p[5]
@@ -121,7 +123,7 @@ def crm_derivatives(x, u, p, out):
         _derivative_row(x[k], u[k], p, out[k])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _disturbance_row(code, scale, in_deg, start, length, t, v_trim, out):
     if code == 1:
         st, ct = math.sin(t), math.cos(t)
@@ -142,7 +144,7 @@ def disturbance_into(code, scale, in_deg, start, length, t, v_trim, out):
     _disturbance_row(code, scale, in_deg, start, length, t, v_trim, out)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _integrate_row(xr, ur, p, t0, dt, n_sub, dist, k1, k2, k3, k4, tmp):
     """RK4 sub-steps of one vehicle, in place on ``xr``."""
     n = xr.shape[0]
@@ -173,19 +175,24 @@ def _integrate_row(xr, ur, p, t0, dt, n_sub, dist, k1, k2, k3, k4, tmp):
             xr[i] += dt / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def integrate(x, u, p, t0, dt, n_sub, dist):
     """Advance every row of ``x`` (N, n) by ``n_sub`` RK4 steps of ``dt`` with ``u`` (N, 2) held.
 
-    One thread (a parallel loop lost to the single-threaded one on this 2-core machine while
-    anything else ran). ``t0`` (N,) is each vehicle's time at the start (time-varying disturbances);
+    ``t0`` (N,) is each vehicle's time at the start (time-varying disturbances);
     ``dist`` = ``[code, scale, angles_in_deg, start_s, length_s, v_trim]`` (code 0: none).
     Returns the new state array; ``x`` is not modified.
+
+    The row loop is a numba ``prange``: it runs on ``numba.get_num_threads()`` threads (the vector
+    env sets 1 unless told otherwise). Even on one thread the parallel lowering is 2-5x faster than
+    a plain loop, because numba compiles a parallel loop body without aliasing between its array
+    arguments and without Python's division-by-zero checks (``benchmarks/vector_throughput.py``).
+    Rows are independent, so every thread count gives the same result bit for bit.
     """
     n_rows, n = x.shape
     out = x.copy()
     scratch = np.empty((n_rows, 5, n))
-    for r in range(n_rows):
+    for r in prange(n_rows):
         w = scratch[r]
         _integrate_row(out[r], u[r], p, t0[r], dt, n_sub, dist, w[0], w[1], w[2], w[3], w[4])
     return out

@@ -17,12 +17,9 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize(("env_id", "scenario"), CASES)
-@pytest.mark.parametrize("seed", [0, 5])
-def test_vector_env_equals_single_envs_over_200_steps(env_id, scenario, seed):
-    n = 3
-    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", scenario=scenario)
-    singles = [gym.make(env_id, scenario=scenario) for _ in range(n)]
+def assert_vector_equals_singles(env_id, scenario, seed, n=3, **kwargs):
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", scenario=scenario, **kwargs)
+    singles = [gym.make(env_id, scenario=scenario, **kwargs) for _ in range(n)]
     lqr = TrueStateLQR(singles[0])
     obs, _ = venv.reset(seed=seed)
     results = [env.reset(seed=seed + i) for i, env in enumerate(singles)]
@@ -40,6 +37,58 @@ def test_vector_env_equals_single_envs_over_200_steps(env_id, scenario, seed):
         if terminated.any():
             assert list(vinfo["termination"]) == [i["termination"] for i in infos]
             break
+
+
+@pytest.mark.parametrize(("env_id", "scenario"), CASES)
+@pytest.mark.parametrize("seed", [0, 5])
+def test_vector_env_equals_single_envs_over_200_steps(env_id, scenario, seed):
+    assert_vector_equals_singles(env_id, scenario, seed)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"observation": "full", "include_last_action": True}, {"integral": "true_sensed"}, {"integral": "none"}],
+)
+def test_vector_env_equals_single_envs_for_every_observation_layout(kwargs):
+    assert_vector_equals_singles("HypersonicSensorFault-v0", "seed000_sensor_gain", 2, **kwargs)
+
+
+def test_vector_env_reports_departures_like_the_single_env():
+    # full down elevator departs within seconds: reason, penalty and kept observation must match
+    venv = gym.make_vec("HypersonicActuatorFault-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    singles = [gym.make("HypersonicActuatorFault-v0") for _ in range(2)]
+    venv.reset(seed=1)
+    for i, env in enumerate(singles):
+        env.reset(seed=1 + i)
+    actions = np.array([[0.0, 1.0], [0.0, -1.0]], dtype=np.float32)
+    for _ in range(400):
+        obs, reward, terminated, _, vinfo = venv.step(actions)
+        steps = [env.step(a) for env, a in zip(singles, actions, strict=True)]
+        np.testing.assert_allclose(reward, [s[1] for s in steps], rtol=1e-12)
+        np.testing.assert_allclose(obs, [s[0] for s in steps], rtol=1e-12, atol=1e-12)
+        if terminated.all():
+            break
+    assert terminated.all()
+    assert list(vinfo["termination"]) == [s[4]["termination"] for s in steps]
+    assert all(s[4]["termination"] == "alpha_out_of_envelope" for s in steps)
+
+
+def test_vector_env_threads_give_the_same_trajectories():
+    import numba
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one CPU: nothing to compare")
+    runs = []
+    for threads in (1, 2):
+        venv = gym.make_vec(
+            "FlexibleHypersonicSensorFault-v0", num_envs=8, vectorization_mode="vector_entry_point", num_threads=threads
+        )
+        venv.reset(seed=4)
+        for _ in range(50):
+            obs, *_, info = venv.step(np.full((8, 2), 0.1, dtype=np.float32))
+        runs.append((obs, info["state"]))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
 
 
 def test_vector_env_autoresets_on_the_next_step():
@@ -100,6 +149,8 @@ def test_sb3_vec_env_adapter_checks():
 def test_bad_vector_arguments():
     with pytest.raises(ValueError, match="num_envs"):
         gym.make_vec("HypersonicSensorFault-v0", num_envs=0, vectorization_mode="vector_entry_point")
+    with pytest.raises(ValueError, match="num_threads must be an integer in"):
+        gym.make_vec("HypersonicSensorFault-v0", num_envs=2, vectorization_mode="vector_entry_point", num_threads=0)
     venv = gym.make_vec("HypersonicSensorFault-v0", num_envs=2, vectorization_mode="vector_entry_point")
     venv.reset(seed=0)
     with pytest.raises(ValueError, match="finite array"):

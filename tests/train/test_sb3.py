@@ -112,6 +112,11 @@ def test_interrupt_then_resume_continues_the_step_count(tmp_path, monkeypatch):
     train(args)
     resumed = json.loads((out / "config.json").read_text())["num_timesteps"]
     assert resumed >= 512
+    from train.zoo import _progress_rows
+
+    (earlier,) = (out / "logs").glob("progress_until_*.csv")  # the first segment's log is kept
+    steps = [float(r["time/total_timesteps"]) for r in _progress_rows(out)]
+    assert steps == sorted(steps) and steps[0] <= 256 and steps[-1] >= 512
 
 
 def test_hyperparams_cover_every_id():
