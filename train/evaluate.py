@@ -165,12 +165,34 @@ def run_job(job: Job | dict[str, Any], trace_every: int = 0) -> dict[str, Any]:
     return record
 
 
+def _one_torch_thread() -> int | None:
+    """Run torch on one thread; return the previous count (None without torch).
+
+    An agent's forward pass per env step is a small MLP: a second torch thread only adds
+    synchronisation, and on a busy 2-core machine it made an SAC episode 7x slower (measured).
+    """
+    try:
+        import torch
+    except ImportError:  # pragma: no cover - torch comes with the train extra
+        return None
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    return previous
+
+
 def _run_local(jobs: list[Job], workers: int, trace_every: int) -> Iterator[dict[str, Any]]:
     if workers <= 1:
-        for job in jobs:
-            yield run_job(job, trace_every)
+        previous = _one_torch_thread()
+        try:
+            for job in jobs:
+                yield run_job(job, trace_every)
+        finally:
+            if previous is not None:
+                import torch
+
+                torch.set_num_threads(previous)
         return
-    with cf.ProcessPoolExecutor(max_workers=workers) as pool:
+    with cf.ProcessPoolExecutor(max_workers=workers, initializer=_one_torch_thread) as pool:
         futures = [pool.submit(run_job, asdict(job), trace_every) for job in jobs]
         for future in cf.as_completed(futures):
             yield future.result()

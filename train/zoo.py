@@ -1,11 +1,13 @@
 """Package a training run as a zoo agent: model, normalization, config, learning curve, model card.
 
-    python -m train.zoo add runs/sb3/ppo_HypersonicSensorFault-v0_s0 --name ppo_rigid_sensor
-    python -m train.zoo card ppo_rigid_sensor      # re-evaluate and rewrite the model card
+    python -m train.zoo add runs/sb3/ppo_HypersonicSensorFault-v0_s0 --name ppo_rigid_sensor [--no-card]
+    python -m train.zoo card ppo_rigid_sensor [--from-leaderboard runs/leaderboard/default/episodes.jsonl]
 
 The card's evaluation flies the agent on every scenario of the leaderboard's default suite for
 its vehicle (10 seeds on the nominal scenario, 3 elsewhere) through the same evaluator as the
-leaderboard.
+leaderboard. ``--from-leaderboard`` takes the episodes a leaderboard run already recorded for
+the agent (same jobs, same keys) and flies only the rest; use it right after a ``--fresh``
+leaderboard run, since records are keyed by the agent's name, not by its weights.
 """
 
 from __future__ import annotations
@@ -53,8 +55,8 @@ def _learning_curve(run_dir: Path, out: Path) -> None:
     plt.close(fig)
 
 
-def add(run_dir: Path, name: str) -> Path:
-    """Copy a finished run into ``train/zoo/<name>`` and write its card."""
+def add(run_dir: Path, name: str, card: bool = True) -> Path:
+    """Copy a finished run into ``train/zoo/<name>`` and write its card (``card=False``: only card.json)."""
     config = json.loads((run_dir / "config.json").read_text())
     target = ZOO_DIR / name
     target.mkdir(parents=True, exist_ok=True)
@@ -76,7 +78,7 @@ def add(run_dir: Path, name: str) -> Path:
             segments[segment] = max(segments.get(segment, 0.0), float(row["time/time_elapsed"]))
     wall = max(float(config.get("wall_time_s") or 0.0), sum(segments.values()))
     vehicle = gym.make(env_id).unwrapped.vehicle.name
-    card = {
+    meta = {
         "algo": config["args"]["algo"],
         "env_id": env_id,
         "vehicle": vehicle,
@@ -89,15 +91,20 @@ def add(run_dir: Path, name: str) -> Path:
         "description": f"{config['args']['algo'].upper()} on {env_id}, trained with faults over the design bounds "
         f"(train.training_env), {config.get('num_timesteps')} steps, seed {config['args']['seed']}",
     }
-    (target / "card.json").write_text(json.dumps(card, indent=2, sort_keys=True))
-    write_card(name)
+    (target / "card.json").write_text(json.dumps(meta, indent=2, sort_keys=True))
+    if card:
+        write_card(name)
     return target
 
 
-def write_card(name: str) -> Path:
-    """Evaluate the agent on its vehicle's default suite and write ``README.md`` (the model card)."""
+def write_card(name: str, from_leaderboard: Path | None = None) -> Path:
+    """Evaluate the agent on its vehicle's default suite and write ``README.md`` (the model card).
+
+    ``from_leaderboard``: a leaderboard store (``episodes.jsonl``) whose records for these jobs
+    are reused; only the missing episodes are flown.
+    """
     from train.evaluate import evaluate
-    from train.leaderboard import SUITES, build_jobs
+    from train.leaderboard import SUITES, _load_done, build_jobs
 
     target = ZOO_DIR / name
     card = json.loads((target / "card.json").read_text())
@@ -107,7 +114,9 @@ def write_card(name: str) -> Path:
     from train.evaluate import Job
 
     jobs += [Job(policy, card["env_id"], "nominal", s, dict(card["env_kwargs"])) for s in range(10)]
-    records = evaluate(jobs, workers=2)
+    known = _load_done(from_leaderboard) if from_leaderboard else {}
+    records = [known[j.key] for j in jobs if j.key in known]
+    records += evaluate([j for j in jobs if j.key not in known], workers=2)
     by_family: dict[str, list[dict[str, Any]]] = {}
     for r in records:
         by_family.setdefault(r["family"], []).append(r)
@@ -126,6 +135,7 @@ def write_card(name: str) -> Path:
         + (" — accumulated over the resumed segments where recorded" if card.get("resumed") else ""),
         f"- git revision at training: {card['git_revision']}",
         "- learning curve: `learning_curve.png`",
+        *(f"- note: {note}" for note in card.get("notes", [])),
         "",
         "## Evaluation (same evaluator and metrics as the leaderboard)",
         "",
@@ -160,10 +170,15 @@ def main(argv: list[str] | None = None) -> None:
     a = sub.add_parser("add")
     a.add_argument("run_dir", type=Path)
     a.add_argument("--name", required=True)
+    a.add_argument("--no-card", action="store_true", help="copy the run and write card.json only")
     c = sub.add_parser("card")
     c.add_argument("name")
+    c.add_argument("--from-leaderboard", type=Path, default=None, help="reuse this store's episodes")
     args = parser.parse_args(argv)
-    print(add(args.run_dir, args.name) if args.command == "add" else write_card(args.name))
+    if args.command == "add":
+        print(add(args.run_dir, args.name, card=not args.no_card))
+    else:
+        print(write_card(args.name, args.from_leaderboard))
 
 
 if __name__ == "__main__":
