@@ -32,7 +32,7 @@ import yaml
 import hv_envs
 from train.evaluate import git_revision
 
-__all__ = ["TrainArgs", "main", "make_vec_env", "train"]
+__all__ = ["TrainArgs", "main", "make_vec_env", "train", "write_obs_normalization"]
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ALGOS = ("ppo", "sac", "td3")
@@ -109,13 +109,23 @@ def _wrappers(spec: list[dict[str, dict[str, Any]]] | None) -> list[tuple[type, 
 
 
 def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict[str, Any], wrappers: list):
-    """``n_envs`` training envs in a ``DummyVecEnv``, env ``i`` seeded ``seed + i``.
+    """``n_envs`` training envs, env ``i`` seeded ``seed + i``.
 
-    Each env is ``gym.make(env_id, **env_kwargs)``, then ``Monitor``, then the rl-zoo
-    ``env_wrapper`` list (as rl-zoo orders them).
+    Without wrappers: the batched vector env through the SB3 adapter
+    (:func:`train.vec_env.make_sb3_vec_env`; 2x faster rollouts at N = 16). With an rl-zoo
+    ``env_wrapper`` list (the default training distribution draws a different fault set per
+    episode, which the batched env cannot do per vehicle): a ``DummyVecEnv`` of
+    ``gym.make(env_id, **env_kwargs)``, then ``Monitor``, then the wrappers (as rl-zoo orders them).
     """
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
+
+    if not wrappers:
+        from train.vec_env import make_sb3_vec_env
+
+        batched = make_sb3_vec_env(env_id, n_envs, **env_kwargs)
+        batched.seed(seed)
+        return batched
 
     def factory(rank: int):
         def make() -> gym.Env:
@@ -130,6 +140,13 @@ def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict[str, Any]
     vec = DummyVecEnv([factory(i) for i in range(n_envs)])
     vec.seed(seed)
     return vec
+
+
+def write_obs_normalization(vec_normalize: Any, path: Path) -> None:
+    """Save a ``VecNormalize``'s observation statistics as JSON (what :class:`~train.policies.ZooAgent` reads)."""
+    rms = vec_normalize.obs_rms
+    data = {"mean": rms.mean.tolist(), "var": rms.var.tolist(), "epsilon": vec_normalize.epsilon}
+    path.write_text(json.dumps({**data, "clip_obs": vec_normalize.clip_obs}))
 
 
 def train(args: TrainArgs) -> Path:
@@ -254,16 +271,7 @@ def train(args: TrainArgs) -> Path:
         if isinstance(model.get_env(), VecNormalize):
             vn = model.get_env()
             vn.save(str(out / "vecnormalize.pkl"))
-            (out / "obs_normalization.json").write_text(
-                json.dumps(
-                    {
-                        "mean": vn.obs_rms.mean.tolist(),
-                        "var": vn.obs_rms.var.tolist(),
-                        "epsilon": vn.epsilon,
-                        "clip_obs": vn.clip_obs,
-                    }
-                )
-            )
+            write_obs_normalization(vn, out / "obs_normalization.json")
         config["num_timesteps"] = int(model.num_timesteps)
         config["wall_time_s"] = wall
         (out / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))

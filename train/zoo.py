@@ -34,7 +34,7 @@ def _progress_rows(run_dir: Path) -> list[dict[str, str]]:
     return sorted(rows, key=lambda r: float(r.get("time/total_timesteps") or 0.0))
 
 
-def _learning_curve(run_dir: Path, out: Path) -> None:
+def _learning_curve(run_dir: Path, out: Path, checkpoint: int | None = None) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -50,20 +50,40 @@ def _learning_curve(run_dir: Path, out: Path) -> None:
     axes[1].plot(steps, length)
     axes[1].set_ylabel("episode length (steps)")
     axes[1].set_xlabel("environment steps")
+    if checkpoint is not None:
+        for ax in axes:
+            ax.axvline(checkpoint, color="k", linestyle="--", linewidth=0.8)
+        axes[0].set_title(f"shipped: checkpoint at {checkpoint} steps (dashed)", fontsize=9)
     fig.tight_layout()
     fig.savefig(out, dpi=80)
     plt.close(fig)
 
 
-def add(run_dir: Path, name: str, card: bool = True) -> Path:
-    """Copy a finished run into ``train/zoo/<name>`` and write its card (``card=False``: only card.json)."""
+def add(run_dir: Path, name: str, card: bool = True, checkpoint: int | None = None, why: str | None = None) -> Path:
+    """Copy a finished run into ``train/zoo/<name>`` and write its card (``card=False``: only card.json).
+
+    ``checkpoint``: ship the run's checkpoint at that many steps (model and its observation
+    statistics) instead of the final model; ``why`` says in the card why it was chosen.
+    """
     config = json.loads((run_dir / "config.json").read_text())
     target = ZOO_DIR / name
     target.mkdir(parents=True, exist_ok=True)
-    for filename in ("model.zip", "obs_normalization.json", "config.json"):
-        if (run_dir / filename).is_file():
-            shutil.copy(run_dir / filename, target / filename)
-    _learning_curve(run_dir, target / "learning_curve.png")
+    shutil.copy(run_dir / "config.json", target / "config.json")
+    if checkpoint is None:
+        for filename in ("model.zip", "obs_normalization.json"):
+            if (run_dir / filename).is_file():
+                shutil.copy(run_dir / filename, target / filename)
+    else:
+        import pickle
+
+        from train.sb3 import write_obs_normalization
+
+        shutil.copy(run_dir / "checkpoints" / f"model_{checkpoint}_steps.zip", target / "model.zip")
+        statistics = run_dir / "checkpoints" / f"model_vecnormalize_{checkpoint}_steps.pkl"
+        if statistics.is_file():
+            with statistics.open("rb") as handle:
+                write_obs_normalization(pickle.load(handle), target / "obs_normalization.json")
+    _learning_curve(run_dir, target / "learning_curve.png", checkpoint)
     import gymnasium as gym
 
     import hv_envs  # noqa: F401
@@ -73,10 +93,12 @@ def add(run_dir: Path, name: str, card: bool = True) -> Path:
     # killed before they could record their wall time
     segments: dict[str, float] = {}
     for row in _progress_rows(run_dir):
-        if row.get("time/time_elapsed"):
+        if row.get("time/time_elapsed") and (checkpoint is None or float(row["time/total_timesteps"]) <= checkpoint):
             segment = row.get("_segment", "")
             segments[segment] = max(segments.get(segment, 0.0), float(row["time/time_elapsed"]))
-    wall = max(float(config.get("wall_time_s") or 0.0), sum(segments.values()))
+    recorded = float(config.get("wall_time_s") or 0.0) if checkpoint is None else 0.0
+    wall = max(recorded, sum(segments.values()))
+    steps = config.get("num_timesteps") if checkpoint is None else checkpoint
     vehicle = gym.make(env_id).unwrapped.vehicle.name
     meta = {
         "algo": config["args"]["algo"],
@@ -84,13 +106,18 @@ def add(run_dir: Path, name: str, card: bool = True) -> Path:
         "vehicle": vehicle,
         "env_kwargs": config["env_kwargs"],
         "seed": config["args"]["seed"],
-        "timesteps": config.get("num_timesteps"),
+        "timesteps": steps,
         "wall_time_s": wall,
         "resumed": bool(config["args"].get("resume")),
         "git_revision": config.get("git_revision"),
         "description": f"{config['args']['algo'].upper()} on {env_id}, trained with faults over the design bounds "
-        f"(train.training_env), {config.get('num_timesteps')} steps, seed {config['args']['seed']}",
+        f"(train.training_env), {steps} steps, seed {config['args']['seed']}",
     }
+    if checkpoint is not None:
+        meta["checkpoint"] = checkpoint
+        meta["notes"] = [
+            f"checkpoint at {checkpoint} of the run's {config.get('num_timesteps')} steps" + (f": {why}" if why else "")
+        ]
     (target / "card.json").write_text(json.dumps(meta, indent=2, sort_keys=True))
     if card:
         write_card(name)
@@ -171,12 +198,14 @@ def main(argv: list[str] | None = None) -> None:
     a.add_argument("run_dir", type=Path)
     a.add_argument("--name", required=True)
     a.add_argument("--no-card", action="store_true", help="copy the run and write card.json only")
+    a.add_argument("--checkpoint", type=int, default=None, help="ship this checkpoint (steps), not the final model")
+    a.add_argument("--why", default=None, help="why that checkpoint (goes into the card)")
     c = sub.add_parser("card")
     c.add_argument("name")
     c.add_argument("--from-leaderboard", type=Path, default=None, help="reuse this store's episodes")
     args = parser.parse_args(argv)
     if args.command == "add":
-        print(add(args.run_dir, args.name, card=not args.no_card))
+        print(add(args.run_dir, args.name, not args.no_card, args.checkpoint, args.why))
     else:
         print(write_card(args.name, args.from_leaderboard))
 

@@ -126,3 +126,30 @@ def test_hyperparams_cover_every_id():
             assert hp["n_timesteps"] > 0 and "env_wrapper" in hp
     with pytest.raises(ValueError, match="algo='a2c'"):
         train(TrainArgs(algo="a2c"))
+
+
+def test_training_without_wrappers_uses_the_batched_env(tmp_path, monkeypatch):
+    import train.sb3 as sb3_module
+    from train.vec_env import HypersonicSB3VecEnv
+
+    original = sb3_module.load_hyperparams
+    monkeypatch.setattr(
+        sb3_module,
+        "load_hyperparams",
+        lambda args: {
+            **{k: v for k, v in original(args).items() if k != "env_wrapper"},
+            "n_steps": 32,
+            "batch_size": 32,
+            "n_epochs": 1,
+            "n_envs": 4,
+        },
+    )
+    seen = []
+    make = sb3_module.make_vec_env
+    monkeypatch.setattr(sb3_module, "make_vec_env", lambda *a: seen.append(make(*a)) or seen[-1])
+    args = TrainArgs(
+        "ppo", "HypersonicSensorFault-v0", 256, 0, out=str(tmp_path / "run"), eval_freq=0, progress_bar=False
+    )
+    train(args)
+    assert isinstance(seen[0], HypersonicSB3VecEnv)
+    assert json.loads((tmp_path / "run" / "config.json").read_text())["num_timesteps"] >= 256
