@@ -28,7 +28,9 @@ reproduce: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/step_throughput.py
+	$(PY) benchmarks/vector_throughput.py
 	$(PY) benchmarks/synthesis_time.py
+	$(PY) benchmarks/leaderboard_time.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
