@@ -10,14 +10,12 @@ from train.policies import ZOO_DIR
 ZOO_AGENTS = sorted(p.name for p in ZOO_DIR.iterdir() if (p / "model.zip").is_file())
 
 
-def test_the_zoo_has_ppo_on_every_id_and_sac_where_it_flies():
+def test_the_zoo_has_ppo_and_sac_on_every_id():
     import hv_envs
 
     cards = [json.loads((ZOO_DIR / name / "card.json").read_text()) for name in ZOO_AGENTS]
-    assert {c["env_id"] for c in cards if c["algo"] == "ppo"} == set(hv_envs.ENV_IDS)
-    # SAC on FlexibleHypersonicSensorFault-v0 still departs on the nominal scenario (issue 7)
-    sac = {c["env_id"] for c in cards if c["algo"] == "sac"}
-    assert sac == set(hv_envs.ENV_IDS) - {"FlexibleHypersonicSensorFault-v0"}
+    for algo in ("ppo", "sac"):
+        assert {c["env_id"] for c in cards if c["algo"] == algo} == set(hv_envs.ENV_IDS), algo
 
 
 @pytest.mark.parametrize("name", ZOO_AGENTS)

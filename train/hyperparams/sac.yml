@@ -47,7 +47,7 @@ FlexibleHypersonicSensorFault-v0:
   env_wrapper:
     - train.training_env.TrainingDistribution:
         target: sensor
-        episode_s: 60.0
+        episode_s: 100.0  # the nominal climb lasts 100 s; 60 s episodes left late departures untrained
   learning_rate: 3.0e-4
   buffer_size: 200000
   batch_size: 256
