@@ -220,12 +220,8 @@ def seed000(out: Path, seeds: int) -> Path:
         "disturbance. The full-state LQR with integral action flies it, but its integrators act on measured errors, "
         "so the true outputs settle at twice the command (its nMAE in the table).",
         "",
-        "Figures (seed 0, without the disturbance): " + ", ".join(f"`{p.name}`" for p in figures),
-        "",
     ]
-    report = out / "report.md"
-    report.write_text("\n".join(lines))
-    return report
+    return _write_report(out, lines, "Figures (seed 0, without the disturbance)", figures)
 
 
 def ts_fit(ts: Any, out: Path, n_grid: int = 27) -> tuple[list[str], Path]:
@@ -419,11 +415,14 @@ def seed001(out: Path, seeds: int) -> Path:
         f"gains, not the sampling, make it chatter; the slowest local closed-loop pole over the fault grid is at "
         f"{check['local_max_real']:.4f} rad/s, so the climb is hardly tracked |",
         "",
-        "Figures: " + ", ".join(f"`{p.name}`" for p in figures),
-        "",
     ]
+    return _write_report(out, lines, "Figures", figures)
+
+
+def _write_report(out: Path, lines: list[str], label: str, figures: list[Path]) -> Path:
+    """Close a report with its list of figures and write ``out/report.md``."""
     report = out / "report.md"
-    report.write_text("\n".join(lines))
+    report.write_text("\n".join([*lines, f"{label}: " + ", ".join(f"`{p.name}`" for p in figures), ""]))
     return report
 
 

@@ -25,7 +25,7 @@ from gymnasium.vector.utils import batch_space
 from hv_envs.envs.hypersonic import OBS_LIMIT, HypersonicEnv
 from hv_envs.models import kernels
 from hv_envs.models.crm import RigidState
-from hv_envs.models.kernels import njit, prange
+from hv_envs.models.kernels import dynamic_pressure_row, njit, prange
 
 __all__ = ["HypersonicVectorEnv"]
 
@@ -42,7 +42,7 @@ _INTEGRAL_CODES = {"none": 0, "measured": 1, "true_sensed": 2}
 
 
 @njit(cache=True, parallel=True)
-def _score_rows(x, measured, t0, steps, max_steps, times, levels, pf, ad, bd, x_trim, idx, scales, cfg,
+def _score_rows(x, measured, t0, steps, max_steps, times, levels, pf, ad, bd, x_trim, idx, scales, cfg, packed,
                 integral, sensed_gain, last_action, inv_scales, codes, terms, reward, obs):  # fmt: skip
     """Everything the single env does after integrating, for every vehicle, in one compiled loop.
 
@@ -52,12 +52,12 @@ def _score_rows(x, measured, t0, steps, max_steps, times, levels, pf, ad, bd, x_
     and their sum, and the observation (scaled, clipped, float32). ``idx`` = ``[i_h, i_V,
     first measured state, number measured, integral code, include last action]``; ``cfg`` =
     ``[level tolerance, control_dt, w_h, w_V, w_effort, w_departure, alpha (deg) lo, hi, h lo, hi,
-    V lo, hi, q_bar lo, hi, rho_0, h_0, h_s, observation limit]``. The arithmetic is the single
-    env's, term by term (equality to 1e-12 is tested).
+    V lo, hi, q_bar lo, hi, observation limit]``; ``packed``: the vehicle's kernel parameters.
+    The arithmetic is the single env's, term by term (equality to 1e-12 is tested).
     """
     n_rows, n = x.shape
     ih, iv, first, n_meas, integral_code, with_action = idx[0], idx[1], idx[2], idx[3], idx[4], idx[5]
-    tol, dt, limit = cfg[0], cfg[1], cfg[17]
+    tol, dt, limit = cfg[0], cfg[1], cfg[14]
     for r in prange(n_rows):
         t = t0[r]
         k = -1
@@ -83,7 +83,7 @@ def _score_rows(x, measured, t0, steps, max_steps, times, levels, pf, ad, bd, x_
             code = 3
         elif not cfg[10] <= v <= cfg[11]:
             code = 4
-        elif not cfg[12] <= 0.5 * cfg[14] * math.exp(-(h - cfg[15]) / cfg[16]) * v * v <= cfg[13]:
+        elif not cfg[12] <= dynamic_pressure_row(h, v, packed) <= cfg[13]:
             code = 5
         codes[r] = code
         e_h = (x[r, ih] - x_trim[ih] - ref_h) / scales[0]
@@ -256,10 +256,9 @@ class HypersonicVectorEnv(gym.vector.VectorEnv):
              int(base.include_last_action)], dtype=np.int64,
         )  # fmt: skip
         w, env = base.reward_weights, base.envelope
-        rigid = getattr(base.vehicle.params, "rigid", base.vehicle.params)
         self._score_cfg = np.array(
             [1e-9 * base.control_dt, base.control_dt, w.h, w.V, w.effort, w.departure_per_step, *env.alpha_deg,
-             *env.h_ft, *env.V_ftps, *env.q_bar_psf, rigid.rho_0, rigid.h_0, rigid.h_s, OBS_LIMIT], dtype=float,
+             *env.h_ft, *env.V_ftps, *env.q_bar_psf, OBS_LIMIT], dtype=float,
         )  # fmt: skip
 
     # ---------------------------------------------------------------------------- reset
@@ -374,7 +373,7 @@ class HypersonicVectorEnv(gym.vector.VectorEnv):
             obs = np.empty((n, *self.single_observation_space.shape), dtype=np.float32)
             _score_rows(
                 x, measured, t0, self._steps, self._max_steps, self._times, self._levels, self._prefilter,
-                self._ad, self._bd, self._x_trim, self._score_idx, base._output_scales, self._score_cfg,
+                self._ad, self._bd, self._x_trim, self._score_idx, base._output_scales, self._score_cfg, self._packed,
                 self._integral, self._sensed_gain(), a, base._obs_inv_scales, codes, terms, reward, obs,
             )  # fmt: skip
         self._last_action = a

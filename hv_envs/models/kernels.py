@@ -48,12 +48,17 @@ DISTURBANCE_CODES = {"none": 0, "seed000": 1, "gust": 2}
 
 
 @njit(cache=True, inline="always")
+def dynamic_pressure_row(h, v, p):
+    """``q_bar = rho_0 exp(-(h - h_0) / h_s) V^2 / 2`` (lbf/ft^2) from packed parameters ``p``."""
+    return 0.5 * p[6] * math.exp(-(h - p[7]) / p[8]) * v * v
+
+
+@njit(cache=True, inline="always")
 def _forces_row(x, u, p):
     """Dynamic pressure, lift, drag, thrust and pitching moment of one vehicle (lbf/ft, ft*lbf/ft)."""
-    rho0, h0, hs = p[6], p[7], p[8]
     h, v, alpha = x[0], x[1], x[2]
     phi, de = u[0], u[1]
-    q_bar = 0.5 * rho0 * math.exp(-(h - h0) / hs) * v * v
+    q_bar = dynamic_pressure_row(h, v, p)
     c_l = p[9] * alpha + p[10] * de + p[11]
     c_d = (p[12] * alpha + p[13]) * alpha + (p[14] * de + p[15]) * de + p[16]
     c_m = (p[17] * alpha + p[18]) * alpha + p[19] + p[20] * de
