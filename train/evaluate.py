@@ -26,6 +26,7 @@ import numpy as np
 import hv_envs
 from hv_envs.faults import get_scenario
 from hv_envs.metrics import EpisodeLog, episode_metrics
+from hv_envs.models.atmosphere import dynamic_pressure
 from hv_envs.models.crm import RigidState
 
 __all__ = ["Job", "evaluate", "git_revision", "run_episode", "run_job"]
@@ -75,6 +76,7 @@ def run_episode(
     base = env.unwrapped
     obs, info = env.reset(seed=seed, options=options)
     trim = base.trim_point.x
+    params = base.vehicle.params
     outputs = list(base.vehicle.output_states)
     rows: dict[str, list[Any]] = {k: [] for k in ("t", "y", "ref", "cmd", "a", "alpha", "qbar", "u")}
     start = True
@@ -90,7 +92,9 @@ def run_episode(
         rows["cmd"].append(info["command"])
         rows["a"].append(action)
         rows["alpha"].append(x[RigidState.ALPHA] - trim[RigidState.ALPHA])
-        rows["qbar"].append(base._q_bar(x) if np.all(np.isfinite(x)) else np.nan)
+        rows["qbar"].append(
+            float(dynamic_pressure(x[RigidState.H], x[RigidState.V], params)) if np.all(np.isfinite(x)) else np.nan
+        )
         rows["u"].append(info["u_applied"])
         if terminated or truncated:
             break

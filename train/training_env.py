@@ -18,7 +18,7 @@ import numpy as np
 from hv_envs.faults import FaultSpec
 from hv_envs.tasks import Command
 
-__all__ = ["TRAINING_COMMAND", "TRAINING_FAULTS", "TrainingDistribution"]
+__all__ = ["TRAINING_COMMAND", "TRAINING_FAULTS", "TrainingDistribution", "TrainingSampler"]
 
 TRAINING_COMMAND = Command(
     times_s=(0.0,),
@@ -44,12 +44,43 @@ TRAINING_FAULTS: dict[str, list[list[FaultSpec]]] = {
 }
 
 
-class TrainingDistribution(gym.Wrapper):
-    """At each reset, pick a fault set and a randomized command, passed as reset options.
+class TrainingSampler:
+    """Draws one training episode's reset options: a fault set of the target and a random command.
 
-    The choice is drawn from a generator seeded by the reset seed (and advanced otherwise),
-    so training is reproducible; the fault factors and command levels are then drawn by the
+    An ``episode_sampler`` for :class:`~hv_envs.envs.HypersonicEnv` and the batched
+    :class:`~hv_envs.envs.vector.HypersonicVectorEnv`: each (auto)reset calls it with a generator
+    seeded from the vehicle's own ``np_random``, so training is reproducible and every vehicle of
+    a batch draws its own fault set. The fault factors and command levels are then drawn by the
     env's own streams.
+
+    Parameters
+    ----------
+    target : {"sensor", "actuator"}
+        Which fault family to train on.
+    episode_s : float
+        Training episode length, s.
+    """
+
+    def __init__(self, target: str, episode_s: float = 60.0) -> None:
+        if target not in TRAINING_FAULTS:
+            raise ValueError(f"target={target!r} is not allowed; allowed: {sorted(TRAINING_FAULTS)}")
+        self.target = target
+        self.choices = TRAINING_FAULTS[target]
+        self.episode_s = float(episode_s)
+
+    def __call__(self, rng: np.random.Generator) -> dict[str, Any]:
+        faults = self.choices[int(rng.integers(len(self.choices)))]
+        return {"faults": faults, "command": TRAINING_COMMAND, "episode_s": self.episode_s}
+
+    def __repr__(self) -> str:
+        return f"TrainingSampler(target={self.target!r}, episode_s={self.episode_s})"
+
+
+class TrainingDistribution(gym.Wrapper):
+    """The :class:`TrainingSampler` on a single env, for rl-zoo3's ``env_wrapper`` hook.
+
+    It sets the env's ``episode_sampler``, so a single env, a ``DummyVecEnv`` of them and the
+    batched vector env draw the same training distribution by the same rule.
 
     Parameters
     ----------
@@ -63,15 +94,5 @@ class TrainingDistribution(gym.Wrapper):
 
     def __init__(self, env: gym.Env, target: str, episode_s: float = 60.0) -> None:
         super().__init__(env)
-        if target not in TRAINING_FAULTS:
-            raise ValueError(f"target={target!r} is not allowed; allowed: {sorted(TRAINING_FAULTS)}")
-        self.choices = TRAINING_FAULTS[target]
-        self.episode_s = float(episode_s)
-        self._rng = np.random.default_rng(0)
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        if seed is not None:
-            self._rng = np.random.default_rng(seed)
-        faults = self.choices[int(self._rng.integers(len(self.choices)))]
-        merged = {"faults": faults, "command": TRAINING_COMMAND, "episode_s": self.episode_s, **(options or {})}
-        return self.env.reset(seed=seed, options=merged)
+        self.sampler = TrainingSampler(target, episode_s)
+        env.unwrapped.episode_sampler = self.sampler

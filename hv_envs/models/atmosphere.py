@@ -34,8 +34,8 @@ def exponential_density(h: np.ndarray, rho_0: float, h_0: float, h_s: float) -> 
 def dynamic_pressure(h: np.ndarray, v: np.ndarray, params) -> np.ndarray:
     """Dynamic pressure ``q_bar = rho(h) V^2 / 2`` (lbf/ft^2) of a CRM parameter set.
 
-    The single env's envelope check uses it; compiled code (the dynamics and the vector env's
-    scoring loop) uses its twin ``kernels.dynamic_pressure_row`` (equal to 1e-14, tested).
+    Episode logs use it; compiled code (the dynamics and the task core's envelope check) uses
+    its twin ``kernels.dynamic_pressure_row`` (equal to 1e-14, tested).
 
     Parameters
     ----------

@@ -196,7 +196,7 @@ def test_non_finite_state_terminates_with_finite_observation():
     env = gym.make("HypersonicSensorFault-v0", scenario="nominal")
     obs0, _ = env.reset(seed=0)
     # Put the integrator where the next step overflows (the envelope check alone cannot reach it).
-    env.unwrapped._x = env.unwrapped._x * np.array([1.0, 1e200, 1.0, 1.0, 1.0])
+    env.unwrapped.core.x[0] *= np.array([1.0, 1e200, 1.0, 1.0, 1.0])
     obs, reward, terminated, truncated, info = env.step(ZERO)
     assert terminated and info["termination"] == "non_finite_state"
     assert np.all(np.isfinite(obs)) and np.isfinite(reward)

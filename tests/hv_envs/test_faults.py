@@ -177,11 +177,11 @@ def test_bounds_draws_stay_inside_and_come_from_the_env_generator():
         assert [f["value"] for f in info_again["faults"]] == values
     assert len({tuple(d) for d in draws}) == 20
     np.random.seed(0)
-    env.reset(seed=3)
-    a = [f.value for f in env._faults]
+    _, info = env.reset(seed=3)
+    a = [f["value"] for f in info["faults"]]
     np.random.seed(1)  # the global generator must play no part
-    env.reset(seed=3)
-    assert [f.value for f in env._faults] == a
+    _, info = env.reset(seed=3)
+    assert [f["value"] for f in info["faults"]] == a
 
 
 def test_adding_a_fault_changes_no_other_draw():

@@ -54,23 +54,28 @@ def test_vector_env_equals_single_envs_for_every_observation_layout(kwargs):
 
 
 def test_vector_env_reports_departures_like_the_single_env():
-    # full down elevator departs within seconds: reason, penalty and kept observation must match
+    # full up / down elevator departs within seconds: reason, penalty and kept observation must match
     venv = gym.make_vec("HypersonicActuatorFault-v0", num_envs=2, vectorization_mode="vector_entry_point")
     singles = [gym.make("HypersonicActuatorFault-v0") for _ in range(2)]
     venv.reset(seed=1)
     for i, env in enumerate(singles):
         env.reset(seed=1 + i)
     actions = np.array([[0.0, 1.0], [0.0, -1.0]], dtype=np.float32)
+    ended = [None, None]
     for _ in range(400):
         obs, reward, terminated, _, vinfo = venv.step(actions)
-        steps = [env.step(a) for env, a in zip(singles, actions, strict=True)]
-        np.testing.assert_allclose(reward, [s[1] for s in steps], rtol=1e-12)
-        np.testing.assert_allclose(obs, [s[0] for s in steps], rtol=1e-12, atol=1e-12)
-        if terminated.all():
+        for i, env in enumerate(singles):
+            if ended[i] is not None:
+                continue
+            s_obs, s_reward, s_term, _, s_info = env.step(actions[i])
+            assert reward[i] == s_reward
+            np.testing.assert_array_equal(obs[i], s_obs)
+            assert terminated[i] == s_term and vinfo["termination"][i] == s_info["termination"]
+            if s_term:
+                ended[i] = s_info["termination"]
+        if all(e is not None for e in ended):
             break
-    assert terminated.all()
-    assert list(vinfo["termination"]) == [s[4]["termination"] for s in steps]
-    assert all(s[4]["termination"] == "alpha_out_of_envelope" for s in steps)
+    assert ended == ["alpha_out_of_envelope", "alpha_out_of_envelope"]
 
 
 def test_vector_env_threads_give_the_same_trajectories():
@@ -155,3 +160,109 @@ def test_bad_vector_arguments():
     venv.reset(seed=0)
     with pytest.raises(ValueError, match="finite array"):
         venv.step(np.full((2, 2), np.nan, dtype=np.float32))
+
+
+#: One of every fault kind (sensor and actuator), with onsets, ramps, clearing, noise and a random walk.
+EVERY_KIND = [
+    {"target": "sensor", "channel": "h", "kind": "gain", "bounds": [0.5, 0.9], "variation": "random_walk",
+     "walk_std": 0.3},
+    {"target": "sensor", "channel": "V", "kind": "bias", "magnitude": 5.0, "onset_s": 0.5, "ramp_s": 0.5},
+    {"target": "sensor", "channel": "alpha", "kind": "drift", "magnitude": 1e-3, "onset_s": 0.3},
+    {"target": "sensor", "channel": "q", "kind": "frozen", "onset_s": 0.4, "duration_s": 0.5},
+    {"target": "sensor", "channel": "all", "kind": "noise", "magnitude": 1e-4},
+    {"target": "actuator", "channel": "Phi", "kind": "gain", "bounds": [0.6, 1.0]},
+    {"target": "actuator", "channel": "delta_e", "kind": "bias", "magnitude": 0.002, "onset_s": 0.2},
+    {"target": "actuator", "channel": "delta_e", "kind": "limit", "magnitude": 0.3, "onset_s": 0.6},
+    {"target": "actuator", "channel": "Phi", "kind": "stuck", "onset_s": 1.0, "duration_s": 0.3},
+]  # fmt: skip
+
+
+def _fly_side_by_side(env_id, n, seed, steps, row_options, **kwargs):
+    """Step a vector env and n single envs (seeded seed + i) through autoresets; assert equality."""
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
+    singles = [gym.make(env_id, **kwargs) for _ in range(n)]
+    lqr = TrueStateLQR(singles[0])
+    obs, vinfo = venv.reset(seed=seed, options={"rows": row_options})
+    infos = []
+    for i, env in enumerate(singles):
+        s_obs, s_info = env.reset(seed=seed + i, options=row_options[i])
+        np.testing.assert_array_equal(obs[i], s_obs)
+        infos.append(s_info)
+    done = [False] * n
+    resets = 0
+    for _ in range(steps):
+        actions = np.array([lqr(info, 0.02) for info in infos])
+        obs, reward, terminated, truncated, vinfo = venv.step(actions)
+        for i, env in enumerate(singles):
+            if done[i]:  # next-step autoreset: the vector row resets now, without a seed
+                s_obs, s_info = env.reset()
+                s_reward, s_term, s_trunc = 0.0, False, False
+                resets += 1
+            else:
+                s_obs, s_reward, s_term, s_trunc, s_info = env.step(actions[i])
+            np.testing.assert_array_equal(obs[i], s_obs)
+            assert reward[i] == s_reward and terminated[i] == s_term and truncated[i] == s_trunc
+            np.testing.assert_array_equal(vinfo["state"][i], s_info["state"])
+            np.testing.assert_array_equal(vinfo["measurement"][i], s_info["measurement"])
+            np.testing.assert_array_equal(vinfo["u_applied"][i], s_info["u_applied"])
+            assert vinfo["termination"][i] == s_info["termination"]
+            for j, fault in enumerate(s_info["faults"]):
+                assert vinfo["faults"]["kind"][i, j] == fault["kind"]
+                assert vinfo["faults"]["active"][i, j] == fault["active"]
+                np.testing.assert_array_equal(vinfo["faults"]["value"][i, j], fault["value"])
+            for key, value in s_info["reward_terms"].items():
+                assert vinfo["reward_terms"][key][i] == value
+            infos[i] = s_info
+            done[i] = s_term or s_trunc
+    return resets
+
+
+@pytest.mark.parametrize("env_id", ["HypersonicSensorFault-v0", "FlexibleHypersonicActuatorFault-v0"])
+def test_every_fault_kind_equals_single_envs_through_autoresets_of_other_rows(env_id):
+    # rows of different lengths reset at different steps; noise and random walks must not shift
+    rows = [
+        {"faults": EVERY_KIND, "episode_s": 1.5},
+        {"faults": EVERY_KIND, "episode_s": 0.45},
+        {"faults": EVERY_KIND[:4], "episode_s": 0.8},
+        None,
+    ]
+    kwargs = {"scenario": "sensor_frozen_h", "episode_s": 0.7, "observation": "full", "include_last_action": True}
+    resets = _fly_side_by_side(env_id, 4, 11, 60, rows, **kwargs)
+    assert resets >= 6
+
+
+def test_sensor_noise_stream_is_independent_of_other_rows_resets():
+    noise = [{"target": "sensor", "channel": "h", "kind": "noise", "magnitude": 30.0}]
+    rows = [{"faults": noise, "episode_s": 2.0}, {"faults": noise, "episode_s": 0.1}, None]
+    resets = _fly_side_by_side("HypersonicSensorFault-v0", 3, 0, 50, rows, scenario="nominal", episode_s=0.15)
+    assert resets >= 10
+
+
+@pytest.mark.parametrize("kwargs", [{"integral": "true_sensed"}, {"plant": "linear"}, {"integral": "none"}])
+def test_vector_env_equals_single_envs_for_the_other_modes(kwargs):
+    rows = [None, {"scenario": "seed001_sensor_gain", "episode_s": 0.5}, {"faults": EVERY_KIND[:2]}]
+    _fly_side_by_side("HypersonicSensorFault-v0", 3, 5, 40, rows, **kwargs)
+
+
+def test_episode_sampler_runs_the_training_distribution_batched():
+    from train.training_env import TrainingSampler
+
+    sampler = TrainingSampler("sensor", episode_s=0.4)
+    rows = [None] * 3
+    resets = _fly_side_by_side("HypersonicSensorFault-v0", 3, 2, 40, rows, episode_sampler=sampler)
+    assert resets >= 6
+
+
+def test_per_row_reset_options_and_their_errors():
+    venv = gym.make_vec("HypersonicSensorFault-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    _, info = venv.reset(seed=0, options={"rows": [{"scenario": "nominal"}, None]})
+    assert list(info["faults"]["kind"][0]) == ["", ""] and list(info["faults"]["kind"][1]) == ["gain", "gain"]
+    assert info["_faults"].all() and info["_state"].all()
+    with pytest.raises(ValueError, match="list of 2"):
+        venv.reset(options={"rows": [None]})
+    with pytest.raises(ValueError, match=r"options\['rows'\]\[1\]"):
+        venv.reset(options={"rows": [None, {"bogus": 1}]})
+    with pytest.raises(ValueError, match="not allowed"):
+        venv.reset(options={"scenario": "nominal", "bogus": 1})
+    with pytest.raises(ValueError, match="seed must be"):
+        venv.reset(seed=[1, 2, 3])

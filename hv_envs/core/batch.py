@@ -1,0 +1,304 @@
+"""The batched task core: N vehicles' episode state as arrays, reset and stepped in compiled code.
+
+:class:`BatchCore` is the only implementation of the task: :class:`~hv_envs.envs.HypersonicEnv`
+is its one-row view and :class:`~hv_envs.envs.vector.HypersonicVectorEnv` an autoreset shell
+around it. Each row carries its own scenario (fault slots, command, prefilter, disturbance,
+length), drawn at reset from the row's own ``numpy.random.Generator``:
+
+1. if an episode sampler is set and no options were given, one seed for the sampler;
+2. ``fault_root, command_root`` (one call, in this order): the row's Philox key for every
+   fault draw and the seed of the command levels' generator.
+
+A row's trajectory therefore depends only on its own generator and options, never on the
+other rows, the batch size or the thread count.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from hv_envs.core.config import OBS_LIMIT, Departure, RewardTerm, TaskConfig
+from hv_envs.core.episode import EpisodePlan, EpisodeSampler, check_options, resolve_scenario
+from hv_envs.core.faults import N_FLOAT, N_INT, FaultFloat, FaultInt
+from hv_envs.core.kernel import CfgFloat, CfgInt, RowFloat, RowInt, draw_rows, observe_rows, step_rows, step_rows_serial
+from hv_envs.faults import Scenario
+
+__all__ = ["BatchCore"]
+
+_REWARD_KEYS = tuple(term.key for term in RewardTerm)
+_REASONS = tuple(d.reason for d in Departure)
+_PLAN_CACHE_SIZE = 256
+
+
+def _config_arrays(config: TaskConfig) -> tuple[np.ndarray, np.ndarray]:
+    vehicle, w, layout = config.vehicle, config.reward_weights, config.layout
+    from hv_envs.core.config import INTEGRAL_MODES, PLANTS
+
+    ci = np.zeros(len(CfgInt), dtype=np.int64)
+    ci[CfgInt.N_SUBSTEPS] = config.n_substeps
+    ci[CfgInt.I_H], ci[CfgInt.I_V] = vehicle.output_states
+    ci[CfgInt.FIRST_MEASURED] = layout.measured_states[0]
+    ci[CfgInt.N_MEASURED] = len(layout.measured_states)
+    ci[CfgInt.INTEGRAL] = INTEGRAL_MODES.index(config.integral)
+    ci[CfgInt.LAST_ACTION] = int(config.include_last_action)
+    ci[CfgInt.PLANT] = PLANTS.index(config.plant)
+    cf = np.zeros(len(CfgFloat))
+    cf[CfgFloat.CONTROL_DT], cf[CfgFloat.SIM_DT] = config.control_dt, config.sim_dt
+    cf[CfgFloat.LEVEL_TOL] = 1e-9 * config.control_dt  # a level starting "at" a step's time counts
+    cf[CfgFloat.W_H], cf[CfgFloat.W_V], cf[CfgFloat.W_EFFORT] = w.h, w.V, w.effort
+    cf[CfgFloat.W_DEPARTURE] = w.departure_per_step
+    cf[CfgFloat.ALPHA_LO : CfgFloat.QBAR_HI + 1] = config.envelope.as_array()
+    cf[CfgFloat.OBS_LIMIT] = OBS_LIMIT
+    cf[CfgFloat.U_LO0], cf[CfgFloat.U_LO1] = vehicle.input_lower
+    cf[CfgFloat.U_HI0], cf[CfgFloat.U_HI1] = vehicle.input_upper
+    cf[CfgFloat.HALF0], cf[CfgFloat.HALF1] = config.action_half_range
+    scales = vehicle.state_scales
+    cf[CfgFloat.SCALE_H], cf[CfgFloat.SCALE_V] = (scales[i] for i in vehicle.output_states)
+    return ci, cf
+
+
+class BatchCore:
+    """Episode state of ``num_rows`` vehicles and the one implementation of reset, step and info.
+
+    Parameters
+    ----------
+    config : TaskConfig
+        The validated task configuration (shared by every row).
+    num_rows : int
+        Number of vehicles ``N``.
+    parallel : bool
+        Use the ``prange`` kernel (batches) or the serial one (a single env).
+
+    Attributes
+    ----------
+    x : ndarray, shape (N, n)
+        True states (physical units).
+    measured : ndarray, shape (N, n)
+        States as the sensors read them at the last measurement.
+    obs : ndarray, shape (N, m), float32
+        Observations (a departed row keeps its last finite one).
+    reward : ndarray, shape (N,)
+    terms : ndarray, shape (N, len(RewardTerm))
+    ints, floats : ndarray
+        Row state with columns :class:`~hv_envs.core.kernel.RowInt` / ``RowFloat``.
+    plans : list of EpisodePlan
+        Each row's episode (its scenario after overrides).
+    """
+
+    def __init__(self, config: TaskConfig, num_rows: int, parallel: bool) -> None:
+        self.config = config
+        self.num_rows = n = num_rows
+        self._parallel = parallel
+        vehicle, trim = config.vehicle, config.trim_point
+        ns = vehicle.n_states
+        self._x_trim = np.ascontiguousarray(trim.x, dtype=float)
+        self._u_trim = np.ascontiguousarray(trim.u, dtype=float)
+        self._packed = vehicle.params.packed
+        self._lin_a = np.ascontiguousarray(config.linear_model.A)
+        self._lin_b = np.ascontiguousarray(config.linear_model.B)
+        self._inv_scales = 1.0 / np.asarray(config.layout.scales)
+        self._ci, self._cf = _config_arrays(config)
+        self.x = np.tile(self._x_trim, (n, 1))
+        self.measured = self.x.copy()
+        self.obs = np.zeros((n, config.layout.size), dtype=np.float32)
+        self.reward = np.zeros(n)
+        self.terms = np.zeros((n, len(RewardTerm)))
+        self.ints = np.zeros((n, len(RowInt)), dtype=np.int64)
+        self.floats = np.zeros((n, len(RowFloat)))
+        self.actions = np.zeros((n, len(vehicle.input_names)))
+        self.keys = np.zeros(n, dtype=np.uint64)
+        self.live = np.ones(n, dtype=np.bool_)
+        self._fi = np.zeros((n, 0, N_INT), dtype=np.int64)
+        self._ff = np.zeros((n, 0, N_FLOAT))
+        self._labels = np.full((3, n, 0), "", dtype=object)  # target, channel, kind per slot
+        self._sched_t = np.full((n, 1), np.inf)
+        self._sched_lv = np.zeros((n, 1, 2))
+        self._pf = np.zeros((n, 6))
+        self._dist = np.zeros((n, 6))
+        self._scratch = np.empty((n, 5, ns))
+        self.plans: list[EpisodePlan | None] = [None] * n
+        self._plan_cache: dict[Scenario, EpisodePlan] = {}
+        measured = config.layout.measured_states
+        self._measured_slice = slice(measured[0], measured[-1] + 1)
+
+    # ------------------------------------------------------------------------- episodes
+
+    def plan(self, scenario: Scenario) -> EpisodePlan:
+        """The (cached) plan of a scenario on this configuration."""
+        plan = self._plan_cache.get(scenario)
+        if plan is None:
+            if len(self._plan_cache) >= _PLAN_CACHE_SIZE:
+                self._plan_cache.clear()
+            plan = self._plan_cache[scenario] = EpisodePlan.build(scenario, self.config)
+        return plan
+
+    def resolve(self, base: Scenario, options: dict[str, Any] | None) -> EpisodePlan:
+        """The plan of ``base`` with one episode's ``options`` (validated) applied."""
+        if not options:
+            return self.plan(base)
+        check_options(options)
+        return self.plan(
+            resolve_scenario(
+                options.get("scenario", base), options.get("faults"), options.get("command"),
+                options.get("disturbance"), options.get("episode_s"),
+            )
+        )  # fmt: skip
+
+    def _ensure_capacity(self, n_slots: int, n_levels: int) -> None:
+        n, f = self.num_rows, self._fi.shape[1]
+        if n_slots > f:
+            self._fi = np.concatenate([self._fi, np.zeros((n, n_slots - f, N_INT), dtype=np.int64)], axis=1)
+            self._ff = np.concatenate([self._ff, np.zeros((n, n_slots - f, N_FLOAT))], axis=1)
+            self._labels = np.concatenate([self._labels, np.full((3, n, n_slots - f), "", dtype=object)], axis=2)
+        k = self._sched_t.shape[1]
+        if n_levels > k:
+            self._sched_t = np.concatenate([self._sched_t, np.full((n, n_levels - k), np.inf)], axis=1)
+            self._sched_lv = np.concatenate([self._sched_lv, np.zeros((n, n_levels - k, 2))], axis=1)
+
+    def reset_rows(
+        self,
+        rows: Sequence[int],
+        rngs: Sequence[np.random.Generator],
+        base: Scenario,
+        options: Sequence[dict[str, Any] | None],
+        sampler: EpisodeSampler | None = None,
+    ) -> None:
+        """Start a new episode in each of ``rows``, drawing from its generator (module docstring).
+
+        ``options[k]`` overrides the episode of ``rows[k]`` (``None``: the sampler's draw if a
+        sampler is given, else ``base``).
+        """
+        rows = np.asarray(rows, dtype=np.int64)
+        plans = []
+        for rng, opts in zip(rngs, options, strict=True):
+            if opts is None and sampler is not None:
+                opts = sampler(np.random.default_rng(int(rng.integers(0, 2**63 - 1))))
+            plans.append(self.resolve(base, opts))
+        roots = [rng.integers(0, 2**63 - 1, size=2) for rng in rngs]
+        self._ensure_capacity(max(p.faults.n_slots for p in plans), max(len(p.times_s) for p in plans))
+        for r, plan, (fault_root, command_root) in zip(rows, plans, roots, strict=True):
+            self.plans[r] = plan
+            self.keys[r] = fault_root
+            template = plan.faults
+            self._fi[r] = 0
+            self._fi[r, : template.n_slots] = template.ints
+            self._ff[r, : template.n_slots] = template.floats
+            self._labels[:, r] = ""
+            for j, spec in enumerate(template.specs):
+                self._labels[:, r, j] = spec.target, spec.channel, spec.kind
+            k = len(plan.times_s)
+            self._sched_t[r, :k] = plan.times_s
+            self._sched_t[r, k:] = np.inf
+            self._sched_lv[r, :k] = plan.draw_levels(int(command_root))
+            self._pf[r] = plan.prefilter
+            self._dist[r] = plan.disturbance
+            self.ints[r, RowInt.MAX_STEPS] = plan.max_steps
+        self.x[rows] = self._x_trim
+        self.ints[rows, RowInt.STEPS] = 0
+        self.ints[rows, RowInt.DEPARTURE] = 0
+        self.floats[rows] = 0.0
+        self.floats[rows, RowFloat.U_CMD0 : RowFloat.U_CMD1 + 1] = self._u_trim
+        self.floats[rows, RowFloat.U_APP0 : RowFloat.U_APP1 + 1] = self._u_trim
+        self.reward[rows] = 0.0
+        self.terms[rows] = 0.0
+        draw_rows(rows, self._fi, self._ff, self.keys)
+        observe_rows(
+            rows, self.x, self.floats, self.measured, self.obs, self._fi, self._ff, self.keys, self._ci, self._cf,
+            self._x_trim, self._inv_scales,
+        )  # fmt: skip
+
+    # ----------------------------------------------------------------------------- step
+
+    def step(self) -> None:
+        """Advance every row with ``live`` set by one control period with ``actions``."""
+        kernel = step_rows if self._parallel else step_rows_serial
+        kernel(
+            self.live, self.actions, self.x, self.ints, self.floats, self.measured, self.obs, self.reward, self.terms,
+            self._fi, self._ff, self.keys, self._sched_t, self._sched_lv, self._pf, self._dist, self._ci, self._cf,
+            self._packed, self._lin_a, self._lin_b, self._x_trim, self._u_trim, self._inv_scales, self._scratch,
+        )  # fmt: skip
+
+    @property
+    def departed(self) -> np.ndarray:
+        """(N,) bool: the last step ended outside the envelope."""
+        return self.ints[:, RowInt.DEPARTURE] > 0
+
+    @property
+    def timed_out(self) -> np.ndarray:
+        """(N,) bool: the episode has reached its length (truncation)."""
+        return self.ints[:, RowInt.STEPS] >= self.ints[:, RowInt.MAX_STEPS]
+
+    def time_s(self) -> np.ndarray:
+        """(N,) time of each row, s."""
+        return self.ints[:, RowInt.STEPS] * self.config.control_dt
+
+    # ----------------------------------------------------------------------------- info
+
+    def row_info(self, r: int) -> dict[str, Any]:
+        """The single env's ``info`` for row ``r`` (every array fresh)."""
+        fl = self.floats[r]
+        ff = self._ff[r]
+        plan = self.plans[r]
+        code = int(self.ints[r, RowInt.DEPARTURE])
+        terms = self.terms[r].tolist()
+        return {
+            "time_s": int(self.ints[r, RowInt.STEPS]) * self.config.control_dt,
+            "state": self.x[r].copy(),
+            "measurement": self.measured[r, self._measured_slice].copy(),
+            "command": fl[RowFloat.LEVEL_H : RowFloat.LEVEL_V + 1].copy(),
+            "reference": fl[[RowFloat.REF_H, RowFloat.REF_V]],
+            "reference_rate": fl[[RowFloat.REF_H_DOT, RowFloat.REF_V_DOT]],
+            "u_commanded": fl[RowFloat.U_CMD0 : RowFloat.U_CMD1 + 1].copy(),
+            "u_applied": fl[RowFloat.U_APP0 : RowFloat.U_APP1 + 1].copy(),
+            "faults": [
+                {
+                    "target": spec.target,
+                    "channel": spec.channel,
+                    "kind": spec.kind,
+                    "active": bool(ff[j, FaultFloat.SEVERITY] > 0.0),
+                    "severity": float(ff[j, FaultFloat.SEVERITY]),
+                    "value": float(ff[j, FaultFloat.VALUE]),
+                }
+                for j, spec in enumerate(plan.faults.specs)
+            ],
+            "reward_terms": dict(zip(_REWARD_KEYS, terms, strict=True)),
+            "termination": _REASONS[code],
+        }
+
+    def fault_arrays(self) -> dict[str, np.ndarray]:
+        """Ground truth of every row's slots, ``(N, F)`` arrays (padding: ``""``, False, NaN)."""
+        labels = self._labels.copy()
+        used = self._fi[:, :, FaultInt.TARGET] > 0
+        sev = np.where(used, self._ff[:, :, FaultFloat.SEVERITY], np.nan)
+        return {
+            "target": labels[0],
+            "channel": labels[1],
+            "kind": labels[2],
+            "active": sev > 0.0,
+            "severity": sev,
+            "value": np.where(used, self._ff[:, :, FaultFloat.VALUE], np.nan),
+        }
+
+    def batch_info(self, termination: np.ndarray) -> dict[str, Any]:
+        """The single env's ``info`` keys as ``(N, ...)`` arrays (without Gymnasium's masks)."""
+        fl = self.floats
+        return {
+            "time_s": self.time_s(),
+            "state": self.x.copy(),
+            "measurement": self.measured[:, self._measured_slice].copy(),
+            "command": fl[:, RowFloat.LEVEL_H : RowFloat.LEVEL_V + 1].copy(),
+            "reference": fl[:, [RowFloat.REF_H, RowFloat.REF_V]],
+            "reference_rate": fl[:, [RowFloat.REF_H_DOT, RowFloat.REF_V_DOT]],
+            "u_commanded": fl[:, RowFloat.U_CMD0 : RowFloat.U_CMD1 + 1].copy(),
+            "u_applied": fl[:, RowFloat.U_APP0 : RowFloat.U_APP1 + 1].copy(),
+            "faults": self.fault_arrays(),
+            "reward_terms": {key: self.terms[:, j].copy() for j, key in enumerate(_REWARD_KEYS)},
+            "termination": termination,
+        }
+
+    def terminations(self) -> np.ndarray:
+        """(N,) object array of ``info["termination"]`` strings (``None`` where no departure)."""
+        return np.asarray(_REASONS, dtype=object)[self.ints[:, RowInt.DEPARTURE]]

@@ -1,0 +1,290 @@
+"""The task's configuration, validated once: vehicle, timing, observation layout, reward, envelope.
+
+Every ``gym.make`` keyword that is fixed for the life of an env (single or batched) lands in a
+frozen :class:`TaskConfig`; what may change per episode (scenario, faults, command,
+disturbance, duration) lives in :mod:`hv_envs.core.episode`. Bad values raise ``ValueError``
+naming the parameter, the value and what is allowed, here, at construction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from enum import IntEnum
+from functools import cache
+from typing import Any
+
+import numpy as np
+
+from hv_envs.models import LinearModel, TrimPoint, Vehicle, make_vehicle
+from hv_envs.models.vehicle import CRM_TRIM_H_FT, CRM_TRIM_V_FTPS
+
+__all__ = [
+    "INTEGRAL_SCALE_S",
+    "OBS_LIMIT",
+    "Departure",
+    "Envelope",
+    "ObservationLayout",
+    "RewardTerm",
+    "RewardWeights",
+    "TaskConfig",
+]
+
+#: Observation entries are clipped to this magnitude (scaled units) so they stay in the Box.
+OBS_LIMIT = 1000.0
+#: Time constant that turns an integrated error into an observation: obs = int(e) dt / (T * scale).
+INTEGRAL_SCALE_S = 10.0
+
+OBSERVATION_MODES = ("outputs", "full")
+INTEGRAL_MODES = ("none", "measured", "true_sensed")  # index = the kernel's integral code
+PLANTS = ("nonlinear", "linear")  # index = the kernel's plant code
+
+
+class Departure(IntEnum):
+    """Why an episode terminated (0: it did not), in the order the kernel checks them."""
+
+    NONE = 0
+    NON_FINITE_STATE = 1
+    ALPHA_OUT_OF_ENVELOPE = 2
+    ALTITUDE_OUT_OF_ENVELOPE = 3
+    AIRSPEED_OUT_OF_ENVELOPE = 4
+    DYNAMIC_PRESSURE_OUT_OF_ENVELOPE = 5
+
+    @property
+    def reason(self) -> str | None:
+        """The ``info["termination"]`` string (``None`` for no departure)."""
+        return None if self is Departure.NONE else self.name.lower()
+
+
+class RewardTerm(IntEnum):
+    """Columns of the reward-term array, named as in ``info["reward_terms"]``."""
+
+    TRACKING_H = 0
+    TRACKING_V = 1
+    EFFORT = 2
+    DEPARTURE = 3
+
+    @property
+    def key(self) -> str:
+        """The ``info["reward_terms"]`` key."""
+        return {"TRACKING_H": "tracking_h", "TRACKING_V": "tracking_V"}.get(self.name, self.name.lower())
+
+
+def _number(name: str, value: Any, *, lower: float = -math.inf, strict: bool = False) -> float:
+    """``value`` as a finite float ``>= lower`` (``> lower`` if ``strict``), else ``ValueError``."""
+    allowed = f"a finite number {'>' if strict else '>='} {lower:g}" if lower > -math.inf else "a finite number"
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
+    number = float(value)
+    if not math.isfinite(number) or number < lower or (strict and number == lower):
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
+    return number
+
+
+def _flag(name: str, value: Any) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:
+    if not isinstance(value, str) or value not in allowed:
+        raise ValueError(f"{name}={value!r} is not allowed; allowed: {allowed}")
+    return value
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the reward terms (all reported in ``info["reward_terms"]``), each finite and >= 0.
+
+    ``reward = -(h * (e_h / 1000 ft)^2 + V * (e_V / 100 ft/s)^2) - effort * |a|^2 + departure_term``
+    with the TRUE tracking errors ``e``. On departure the episode ends and
+    ``departure_term = -departure_per_step * (steps left in the episode)``, so that ending an
+    episode early never pays.
+    """
+
+    h: float = 1.0
+    V: float = 1.0
+    effort: float = 0.01
+    departure_per_step: float = 4.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            object.__setattr__(self, f.name, _number(f"reward_weights.{f.name}", getattr(self, f.name), lower=0.0))
+
+
+def _bounds(name: str, value: Any) -> tuple[float, float]:
+    if not isinstance(value, (tuple, list, np.ndarray)) or len(value) != 2:
+        raise ValueError(f"{name} must be a (low, high) pair of finite numbers, got {value!r}")
+    lo, hi = (_number(name, v) for v in value)
+    if not lo < hi:
+        raise ValueError(f"{name} must be a (low, high) pair with low < high, got {value!r}")
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """Departure bounds (absolute values, each a ``(low, high)`` pair with ``low < high``).
+
+    Leaving any of them terminates the episode.
+    """
+
+    alpha_deg: tuple[float, float] = (-10.0, 15.0)
+    q_bar_psf: tuple[float, float] = (500.0, 5000.0)
+    h_ft: tuple[float, float] = (60_000.0, 110_000.0)
+    V_ftps: tuple[float, float] = (5000.0, 11_000.0)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            object.__setattr__(self, f.name, _bounds(f"envelope.{f.name}", getattr(self, f.name)))
+
+    def as_array(self) -> np.ndarray:
+        """``[alpha lo, hi (deg), h lo, hi, V lo, hi, q_bar lo, hi]`` in the kernel's order of checks."""
+        return np.array([*self.alpha_deg, *self.h_ft, *self.V_ftps, *self.q_bar_psf])
+
+
+def _dataclass_from(cls: type, value: Any, name: str) -> Any:
+    if value is None:
+        return cls()
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, dict):
+        allowed = {f.name for f in fields(cls)}
+        unknown = sorted(set(value) - allowed)
+        if unknown:
+            raise ValueError(f"{name} got unknown keys {unknown}; allowed: {sorted(allowed)}")
+        return cls(**value)
+    raise ValueError(f"{name} must be a {cls.__name__} or a dict, got {type(value).__name__}")
+
+
+@dataclass(frozen=True)
+class ObservationLayout:
+    """Names and scales of the observation entries, and where each block starts.
+
+    Blocks, in order: ``meas_*`` (the measured states, deviations from trim), ``ref_h``,
+    ``ref_V``, ``err_h``, ``err_V``, then ``int_err_h``, ``int_err_V`` unless the integral is
+    ``"none"``, then ``last_action_*`` if requested. ``obs = value / scale``, clipped to
+    ``+/- OBS_LIMIT``.
+    """
+
+    names: tuple[str, ...]
+    scales: tuple[float, ...]
+    measured_states: tuple[int, ...]
+
+    @classmethod
+    def build(cls, vehicle: Vehicle, observation: str, integral: str, include_last_action: bool) -> ObservationLayout:
+        scales = vehicle.state_scales
+        names = vehicle.state_names
+        measured = tuple(vehicle.output_states) if observation == "outputs" else tuple(range(vehicle.n_states))
+        if measured != tuple(range(measured[0], measured[0] + len(measured))):
+            raise ValueError(f"measured states must be contiguous, got {measured}")
+        outputs = vehicle.output_states
+        blocks = [(f"meas_{names[i]}", scales[i]) for i in measured]
+        blocks += [(f"ref_{names[i]}", scales[i]) for i in outputs]
+        blocks += [(f"err_{names[i]}", scales[i]) for i in outputs]
+        if integral != "none":
+            blocks += [(f"int_err_{names[i]}", INTEGRAL_SCALE_S * scales[i]) for i in outputs]
+        if include_last_action:
+            blocks += [(f"last_action_{n}", 1.0) for n in vehicle.input_names]
+        return cls(tuple(n for n, _ in blocks), tuple(float(s) for _, s in blocks), measured)
+
+    @property
+    def size(self) -> int:
+        """Number of entries."""
+        return len(self.names)
+
+
+@cache
+def _trimmed(vehicle_name: str, h_ft: float, v_ftps: float) -> tuple[Vehicle, TrimPoint, LinearModel]:
+    """Vehicle, trim and linearization, computed once per process for each condition."""
+    vehicle = make_vehicle(vehicle_name)
+    trim = vehicle.trim(h_ft, v_ftps)
+    return vehicle, trim, vehicle.linearize(trim)
+
+
+@dataclass(frozen=True, eq=False)
+class TaskConfig:
+    """Everything about the task that is fixed for the life of an env.
+
+    Build it with :meth:`from_kwargs`, which validates every keyword. Arrays are read-only.
+    """
+
+    vehicle: Vehicle
+    trim_point: TrimPoint
+    linear_model: LinearModel
+    control_dt: float
+    sim_dt: float
+    n_substeps: int
+    observation: str
+    integral: str
+    include_last_action: bool
+    plant: str
+    reward_weights: RewardWeights
+    envelope: Envelope
+    action_half_range: np.ndarray
+    layout: ObservationLayout
+
+    @classmethod
+    def from_kwargs(
+        cls,
+        vehicle: str = "crm_rigid",
+        control_dt: float = 0.05,
+        sim_dt: float | None = None,
+        observation: str = "outputs",
+        integral: str = "measured",
+        include_last_action: bool = False,
+        plant: str = "nonlinear",
+        reward_weights: RewardWeights | dict[str, float] | None = None,
+        envelope: Envelope | dict[str, Any] | None = None,
+        phi_range: float = 0.25,
+        delta_e_range_deg: float = 15.0,
+        trim_h_ft: float = CRM_TRIM_H_FT,
+        trim_V_ftps: float = CRM_TRIM_V_FTPS,
+    ) -> TaskConfig:
+        """Validate the keywords and derive the trim point, linearization and layout."""
+        vehicle_obj, trim, linear = _trimmed(
+            _choice("vehicle", vehicle, tuple(_vehicle_names())),
+            _number("trim_h_ft", trim_h_ft, lower=0.0, strict=True),
+            _number("trim_V_ftps", trim_V_ftps, lower=0.0, strict=True),
+        )
+        control_dt = _number("control_dt", control_dt, lower=0.0, strict=True)
+        sim_dt = (
+            min(vehicle_obj.default_sim_dt, control_dt)
+            if sim_dt is None
+            else _number("sim_dt", sim_dt, lower=0.0, strict=True)
+        )
+        n_substeps = round(control_dt / sim_dt)
+        if n_substeps < 1 or not math.isclose(n_substeps * sim_dt, control_dt, rel_tol=1e-9):
+            raise ValueError(f"sim_dt={sim_dt!r} must divide control_dt={control_dt!r} into a whole number of steps")
+        observation = _choice("observation", observation, OBSERVATION_MODES)
+        integral = _choice("integral", integral, INTEGRAL_MODES)
+        include_last_action = _flag("include_last_action", include_last_action)
+        half = np.array(
+            [
+                _number("phi_range", phi_range, lower=0.0, strict=True),
+                math.radians(_number("delta_e_range_deg", delta_e_range_deg, lower=0.0, strict=True)),
+            ]
+        )
+        half.setflags(write=False)
+        return cls(
+            vehicle=vehicle_obj,
+            trim_point=trim,
+            linear_model=linear,
+            control_dt=control_dt,
+            sim_dt=control_dt / n_substeps,
+            n_substeps=n_substeps,
+            observation=observation,
+            integral=integral,
+            include_last_action=include_last_action,
+            plant=_choice("plant", plant, PLANTS),
+            reward_weights=_dataclass_from(RewardWeights, reward_weights, "reward_weights"),
+            envelope=_dataclass_from(Envelope, envelope, "envelope"),
+            action_half_range=half,
+            layout=ObservationLayout.build(vehicle_obj, observation, integral, include_last_action),
+        )
+
+
+def _vehicle_names() -> list[str]:
+    from hv_envs.models import VEHICLES
+
+    return sorted(VEHICLES)

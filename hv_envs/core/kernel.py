@@ -1,0 +1,294 @@
+"""The task's compiled step, written once for every row of a batch (a single env is one row).
+
+Per row and control period: clip the action, map it to the commanded input, apply the actuator
+faults (at the start of the step), clip to the physical limits, integrate (RK4 sub-steps of the
+nonlinear model or of the trim linearization), advance the random walks, hold the command level
+in force at the start of the step and advance the prefilter, check the envelope, score the TRUE
+tracking errors, and — unless the vehicle departed — measure through the sensor faults, update
+the error integral and write the observation. A departed row keeps its last observation.
+
+Row state lives in two arrays with named columns: :class:`RowInt` and :class:`RowFloat`.
+Configuration is in :class:`CfgInt` / :class:`CfgFloat` arrays built once per env.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import IntEnum
+
+from hv_envs.core.config import Departure, RewardTerm
+from hv_envs.core.faults import Target, advance_row, apply_row, draw_row, sensed_gain
+from hv_envs.models.kernels import _disturbance_row, _integrate_row, dynamic_pressure_row, njit, prange
+
+__all__ = ["CfgFloat", "CfgInt", "RowFloat", "RowInt", "draw_rows", "observe_rows", "step_rows", "step_rows_serial"]
+
+
+class RowInt(IntEnum):
+    """Integer columns of a row."""
+
+    STEPS = 0  # control steps taken this episode
+    MAX_STEPS = 1  # episode length in steps (truncation)
+    DEPARTURE = 2  # a Departure code of the last step
+
+
+class RowFloat(IntEnum):
+    """Float columns of a row (physical units; the prefilter in ft and ft/s)."""
+
+    INT_H = 0  # integral of the tracking error (ft s, ft)
+    INT_V = 1
+    LAST_A0 = 2  # the action just applied (clipped, normalized)
+    LAST_A1 = 3
+    REF_H = 4  # prefilter output and rate, per channel
+    REF_H_DOT = 5
+    REF_V = 6
+    REF_V_DOT = 7
+    LEVEL_H = 8  # command level in force over the last step
+    LEVEL_V = 9
+    U_CMD0 = 10  # commanded input (Phi, delta_e rad)
+    U_CMD1 = 11
+    U_APP0 = 12  # applied input after faults and limits
+    U_APP1 = 13
+
+
+class CfgInt(IntEnum):
+    """Integer configuration."""
+
+    N_SUBSTEPS = 0
+    I_H = 1
+    I_V = 2
+    FIRST_MEASURED = 3
+    N_MEASURED = 4
+    INTEGRAL = 5  # index into config.INTEGRAL_MODES
+    LAST_ACTION = 6
+    PLANT = 7  # index into config.PLANTS
+
+
+class CfgFloat(IntEnum):
+    """Float configuration."""
+
+    CONTROL_DT = 0
+    SIM_DT = 1
+    LEVEL_TOL = 2
+    W_H = 3
+    W_V = 4
+    W_EFFORT = 5
+    W_DEPARTURE = 6
+    ALPHA_LO = 7
+    ALPHA_HI = 8
+    H_LO = 9
+    H_HI = 10
+    V_LO = 11
+    V_HI = 12
+    QBAR_LO = 13
+    QBAR_HI = 14
+    OBS_LIMIT = 15
+    U_LO0 = 16
+    U_LO1 = 17
+    U_HI0 = 18
+    U_HI1 = 19
+    HALF0 = 20
+    HALF1 = 21
+    SCALE_H = 22
+    SCALE_V = 23
+
+
+# plain ints: numba types a function that returns IntEnum members of different values poorly
+_D_NONE, _D_NON_FINITE_STATE, _D_ALPHA_OUT_OF_ENVELOPE, _D_ALTITUDE_OUT_OF_ENVELOPE, _D_AIRSPEED_OUT_OF_ENVELOPE = (
+    int(d) for d in tuple(Departure)[:5]
+)
+_D_DYNAMIC_PRESSURE_OUT_OF_ENVELOPE = int(Departure.DYNAMIC_PRESSURE_OUT_OF_ENVELOPE)
+
+
+@njit(cache=True, inline="always")
+def _clip(value, limit):
+    return min(max(value, -limit), limit)
+
+
+@njit(cache=True, inline="always")
+def _linear_rhs(x, u, a, b, x_trim, u_trim, t, dist, out):
+    """``xdot = A (x - x*) + B (u - u*) + d(t)`` (seed 000's linearized setting)."""
+    n = x.shape[0]
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += a[i, j] * (x[j] - x_trim[j])
+        for j in range(u.shape[0]):
+            acc += b[i, j] * (u[j] - u_trim[j])
+        out[i] = acc
+    code = int(dist[0])
+    if code:
+        _disturbance_row(code, dist[1], dist[2] > 0.5, dist[3], dist[4], t, dist[5], out)
+
+
+@njit(cache=True, inline="always")
+def _integrate_linear_row(xr, ur, a, b, x_trim, u_trim, t0, dt, n_sub, dist, k1, k2, k3, k4, tmp):
+    """RK4 sub-steps of the linearization, in place on ``xr``."""
+    n = xr.shape[0]
+    half = 0.5 * dt
+    for s in range(n_sub):
+        t = t0 + s * dt
+        _linear_rhs(xr, ur, a, b, x_trim, u_trim, t, dist, k1)
+        for i in range(n):
+            tmp[i] = xr[i] + half * k1[i]
+        _linear_rhs(tmp, ur, a, b, x_trim, u_trim, t + half, dist, k2)
+        for i in range(n):
+            tmp[i] = xr[i] + half * k2[i]
+        _linear_rhs(tmp, ur, a, b, x_trim, u_trim, t + half, dist, k3)
+        for i in range(n):
+            tmp[i] = xr[i] + dt * k3[i]
+        _linear_rhs(tmp, ur, a, b, x_trim, u_trim, t + dt, dist, k4)
+        for i in range(n):
+            xr[i] += dt / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+
+
+@njit(cache=True, inline="always")
+def _departure(xr, cf, packed):
+    """The :class:`Departure` code of state ``xr`` (checks in the enum's order)."""
+    total = 0.0
+    for i in range(xr.shape[0]):
+        total += xr[i]
+    if not math.isfinite(total):
+        return _D_NON_FINITE_STATE
+    h, v, alpha_deg = xr[0], xr[1], math.degrees(xr[2])
+    if not cf[CfgFloat.ALPHA_LO] <= alpha_deg <= cf[CfgFloat.ALPHA_HI]:
+        return _D_ALPHA_OUT_OF_ENVELOPE
+    if not cf[CfgFloat.H_LO] <= h <= cf[CfgFloat.H_HI]:
+        return _D_ALTITUDE_OUT_OF_ENVELOPE
+    if not cf[CfgFloat.V_LO] <= v <= cf[CfgFloat.V_HI]:
+        return _D_AIRSPEED_OUT_OF_ENVELOPE
+    if not cf[CfgFloat.QBAR_LO] <= dynamic_pressure_row(h, v, packed) <= cf[CfgFloat.QBAR_HI]:
+        return _D_DYNAMIC_PRESSURE_OUT_OF_ENVELOPE
+    return _D_NONE
+
+
+@njit(cache=True, inline="always")
+def _measure_row(xr, mr, fi, ff, key, step, t):
+    """Measure the state ``xr`` into ``mr`` through the sensor faults at time ``t``."""
+    for i in range(xr.shape[0]):
+        mr[i] = xr[i]
+    apply_row(Target.SENSOR, t, mr, fi, ff, key, step)
+
+
+@njit(cache=True, inline="always")
+def _observe_row(mr, rf, fi, ff, x_trim, ci, cf, inv_scales, obs):
+    """Write the observation ``obs`` of a row from its measurement ``mr`` and row state ``rf``."""
+    limit = cf[CfgFloat.OBS_LIMIT]
+    ih, iv, first, n_meas = ci[CfgInt.I_H], ci[CfgInt.I_V], ci[CfgInt.FIRST_MEASURED], ci[CfgInt.N_MEASURED]
+    for i in range(n_meas):
+        obs[i] = _clip((mr[first + i] - x_trim[first + i]) * inv_scales[i], limit)
+    ref_h, ref_v = rf[RowFloat.REF_H], rf[RowFloat.REF_V]
+    c = n_meas
+    obs[c] = _clip(ref_h * inv_scales[c], limit)
+    obs[c + 1] = _clip(ref_v * inv_scales[c + 1], limit)
+    obs[c + 2] = _clip((mr[ih] - x_trim[ih] - ref_h) * inv_scales[c + 2], limit)
+    obs[c + 3] = _clip((mr[iv] - x_trim[iv] - ref_v) * inv_scales[c + 3], limit)
+    c += 4
+    integral = ci[CfgInt.INTEGRAL]
+    if integral:
+        g_h = sensed_gain(fi, ff, ih) if integral == 2 else 1.0
+        g_v = sensed_gain(fi, ff, iv) if integral == 2 else 1.0
+        obs[c] = _clip(rf[RowFloat.INT_H] * g_h * inv_scales[c], limit)
+        obs[c + 1] = _clip(rf[RowFloat.INT_V] * g_v * inv_scales[c + 1], limit)
+        c += 2
+    if ci[CfgInt.LAST_ACTION]:
+        obs[c] = _clip(rf[RowFloat.LAST_A0] * inv_scales[c], limit)
+        obs[c + 1] = _clip(rf[RowFloat.LAST_A1] * inv_scales[c + 1], limit)
+
+
+@njit(cache=True, inline="always")
+def _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef, dist,
+              ci, cf, packed, lin_a, lin_b, x_trim, u_trim, inv_scales, scratch):  # fmt: skip
+    xr, rir, rfr, fir, ffr, key = x[r], ri[r], rf[r], fi[r], ff[r], keys[r]
+    dt = cf[CfgFloat.CONTROL_DT]
+    a0 = min(max(actions[r, 0], -1.0), 1.0)
+    a1 = min(max(actions[r, 1], -1.0), 1.0)
+    step = rir[RowInt.STEPS]
+    t0 = step * dt
+    rfr[RowFloat.U_CMD0] = u_trim[0] + a0 * cf[CfgFloat.HALF0]
+    rfr[RowFloat.U_CMD1] = u_trim[1] + a1 * cf[CfgFloat.HALF1]
+    u = rfr[RowFloat.U_APP0 : RowFloat.U_APP1 + 1]
+    u[0], u[1] = rfr[RowFloat.U_CMD0], rfr[RowFloat.U_CMD1]
+    apply_row(Target.ACTUATOR, t0, u, fir, ffr, key, step)
+    u[0] = min(max(u[0], cf[CfgFloat.U_LO0]), cf[CfgFloat.U_HI0])
+    u[1] = min(max(u[1], cf[CfgFloat.U_LO1]), cf[CfgFloat.U_HI1])
+    w = scratch[r]
+    if ci[CfgInt.PLANT] == 0:
+        _integrate_row(xr, u, packed, t0, cf[CfgFloat.SIM_DT], ci[CfgInt.N_SUBSTEPS], dist[r], w[0], w[1], w[2], w[3],
+                       w[4])  # fmt: skip
+    else:
+        _integrate_linear_row(xr, u, lin_a, lin_b, x_trim, u_trim, t0, cf[CfgFloat.SIM_DT], ci[CfgInt.N_SUBSTEPS],
+                              dist[r], w[0], w[1], w[2], w[3], w[4])  # fmt: skip
+    step += 1
+    rir[RowInt.STEPS] = step
+    t = step * dt
+    advance_row(fir, ffr, key, step, dt)
+    # the command level in force over the step, then one exact step of the prefilter
+    k = -1
+    for j in range(sched_t.shape[1]):
+        if t0 + cf[CfgFloat.LEVEL_TOL] >= sched_t[r, j]:
+            k = j
+    pc = pf_coef[r]
+    for c in range(2):
+        level = sched_lv[r, k, c] if k >= 0 else 0.0
+        rfr[RowFloat.LEVEL_H + c] = level
+        y, d = rfr[RowFloat.REF_H + 2 * c], rfr[RowFloat.REF_H_DOT + 2 * c]
+        rfr[RowFloat.REF_H + 2 * c] = pc[0] * y + pc[1] * d + pc[4] * level
+        rfr[RowFloat.REF_H_DOT + 2 * c] = pc[2] * y + pc[3] * d + pc[5] * level
+    code = _departure(xr, cf, packed)
+    rir[RowInt.DEPARTURE] = code
+    ih, iv, limit = ci[CfgInt.I_H], ci[CfgInt.I_V], cf[CfgFloat.OBS_LIMIT]
+    e_h = (xr[ih] - x_trim[ih] - rfr[RowFloat.REF_H]) / cf[CfgFloat.SCALE_H]
+    e_v = (xr[iv] - x_trim[iv] - rfr[RowFloat.REF_V]) / cf[CfgFloat.SCALE_V]
+    e_h = e_h if math.isfinite(e_h) else limit
+    e_v = e_v if math.isfinite(e_v) else limit
+    tr = terms[r]
+    tr[RewardTerm.TRACKING_H] = -cf[CfgFloat.W_H] * min(e_h * e_h, limit * limit)
+    tr[RewardTerm.TRACKING_V] = -cf[CfgFloat.W_V] * min(e_v * e_v, limit * limit)
+    tr[RewardTerm.EFFORT] = -cf[CfgFloat.W_EFFORT] * (a0 * a0 + a1 * a1)
+    tr[RewardTerm.DEPARTURE] = -cf[CfgFloat.W_DEPARTURE] * (rir[RowInt.MAX_STEPS] - step) if code else 0.0
+    reward[r] = tr[0] + tr[1] + tr[2] + tr[3]
+    rfr[RowFloat.LAST_A0], rfr[RowFloat.LAST_A1] = a0, a1
+    if code:
+        return
+    mr = measured[r]
+    _measure_row(xr, mr, fir, ffr, key, step, t)
+    integral = ci[CfgInt.INTEGRAL]
+    if integral:
+        y = mr if integral == 1 else xr  # "measured" integrates what the sensors read
+        # rectangle rule over the control period, on the error at its end
+        rfr[RowFloat.INT_H] += dt * (y[ih] - x_trim[ih] - rfr[RowFloat.REF_H])
+        rfr[RowFloat.INT_V] += dt * (y[iv] - x_trim[iv] - rfr[RowFloat.REF_V])
+    _observe_row(mr, rfr, fir, ffr, x_trim, ci, cf, inv_scales, obs[r])
+
+
+def _step_rows(live, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef, dist,
+               ci, cf, packed, lin_a, lin_b, x_trim, u_trim, inv_scales, scratch):  # fmt: skip
+    """Advance every row with ``live[r]`` by one control period (see the module docstring), in place."""
+    for r in prange(x.shape[0]):
+        if not live[r]:
+            continue
+        _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef, dist,
+                  ci, cf, packed, lin_a, lin_b, x_trim, u_trim, inv_scales, scratch)  # fmt: skip
+
+
+#: The batched step: a ``prange`` over rows (numba's parallel lowering is faster even on one thread).
+step_rows = njit(cache=True, parallel=True)(_step_rows)
+#: The same step compiled without a parallel region, for one row (a single env).
+step_rows_serial = njit(cache=True)(_step_rows)
+
+
+@njit(cache=True)
+def draw_rows(rows, fi, ff, keys):
+    """Start the fault slots of the freshly reset ``rows`` (:func:`hv_envs.core.faults.draw_row`)."""
+    for k in range(rows.shape[0]):
+        r = rows[k]
+        draw_row(fi[r], ff[r], keys[r])
+
+
+@njit(cache=True)
+def observe_rows(rows, x, rf, measured, obs, fi, ff, keys, ci, cf, x_trim, inv_scales):
+    """Measure and observe the freshly reset ``rows`` (time 0, step 0)."""
+    for k in range(rows.shape[0]):
+        r = rows[k]
+        _measure_row(x[r], measured[r], fi[r], ff[r], keys[r], 0, 0.0)
+        _observe_row(measured[r], rf[r], fi[r], ff[r], x_trim, ci, cf, inv_scales, obs[r])
