@@ -10,7 +10,8 @@ term on the state derivatives, seed 000's ``omega(t)`` in eq. (6).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+import numbers
+from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -26,11 +27,28 @@ __all__ = [
 ]
 
 
-def _finite(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return value
+def _finite(name: str, value: Any) -> float:
+    """``value`` as a finite float, or a ``ValueError`` naming ``name`` (strings and bools refused)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _sequence(name: str, value: Any) -> tuple[Any, ...]:
+    if isinstance(value, (str, bytes, dict)) or not isinstance(value, (list, tuple, np.ndarray)):
+        raise ValueError(f"{name} must be a list of numbers, got {value!r}")
+    return tuple(value)
+
+
+def _from_mapping(cls: type, data: Any) -> Any:
+    """Build the dataclass ``cls`` from a dict; a non-dict or an unknown key is a ``ValueError`` naming it."""
+    if not isinstance(data, dict):
+        raise ValueError(f"{cls.__name__} must be a {cls.__name__} or a dict, got {type(data).__name__}: {data!r}")
+    names = [f.name for f in fields(cls)]
+    unknown = sorted(set(data) - set(names))
+    if unknown:
+        raise ValueError(f"{cls.__name__} got unknown keys {unknown}; allowed: {names}")
+    return cls(**data)
 
 
 @dataclass(frozen=True)
@@ -51,7 +69,11 @@ class Command:
         Prefilter natural frequency, ``> 0``.
     h_range_ft, V_range_ftps : (float, float) or None
         If given, every level of that channel is drawn per episode, uniformly in the range,
-        from the env's command stream (used to randomize training).
+        from the env's command stream (used to randomize training and the held-out scenarios).
+    random_sign : bool
+        If True, each channel's schedule is multiplied by a sign drawn per episode, ``+1`` or
+        ``-1`` with probability 1/2 each, after the levels (a climb or a descent, a speed-up or
+        a slow-down). With ranges of positive sizes this draws the step's size and its sign.
     """
 
     times_s: tuple[float, ...] = (0.0,)
@@ -61,10 +83,12 @@ class Command:
     omega_n: float = 0.1
     h_range_ft: tuple[float, float] | None = None
     V_range_ftps: tuple[float, float] | None = None
+    random_sign: bool = False
 
     def __post_init__(self) -> None:
         for name in ("times_s", "h_ft", "V_ftps"):
-            object.__setattr__(self, name, tuple(_finite(f"Command.{name}", v) for v in getattr(self, name)))
+            values = _sequence(f"Command.{name}", getattr(self, name))
+            object.__setattr__(self, name, tuple(_finite(f"Command.{name}[{i}]", v) for i, v in enumerate(values)))
         n = len(self.times_s)
         if n == 0 or len(self.h_ft) != n or len(self.V_ftps) != n:
             raise ValueError(
@@ -79,10 +103,16 @@ class Command:
         for name in ("h_range_ft", "V_range_ftps"):
             rng = getattr(self, name)
             if rng is not None:
-                lo, hi = (_finite(f"Command.{name}", v) for v in rng)
+                values = _sequence(f"Command.{name}", rng)
+                if len(values) != 2:
+                    raise ValueError(f"Command.{name} must be (low, high), got {rng!r}")
+                lo, hi = (_finite(f"Command.{name}[{i}]", v) for i, v in enumerate(values))
                 if lo > hi:
                     raise ValueError(f"Command.{name} must be (low, high) with low <= high, got {rng}")
                 object.__setattr__(self, name, (lo, hi))
+        if not isinstance(self.random_sign, (bool, np.bool_)):
+            raise ValueError(f"Command.random_sign must be True or False, got {self.random_sign!r}")
+        object.__setattr__(self, "random_sign", bool(self.random_sign))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-data form (JSON-serialisable)."""
@@ -90,25 +120,27 @@ class Command:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Command:
-        """Inverse of :meth:`to_dict`; unknown keys raise ``TypeError`` naming them."""
-        data = dict(data)
-        for key in ("times_s", "h_ft", "V_ftps"):
-            if key in data:
-                data[key] = tuple(data[key])
-        for key in ("h_range_ft", "V_range_ftps"):
-            if data.get(key) is not None:
-                data[key] = tuple(data[key])
-        return cls(**data)
+        """Inverse of :meth:`to_dict`; a non-dict or an unknown key raises ``ValueError`` naming it."""
+        return _from_mapping(cls, data)
+
+    @property
+    def random(self) -> bool:
+        """Whether :meth:`levels` draws anything."""
+        return self.random_sign or self.h_range_ft is not None or self.V_range_ftps is not None
 
     def levels(self, rng: np.random.Generator) -> np.ndarray:
         """Levels for one episode, shape ``(n_steps, 2)`` as ``[dh ft, dV ft/s]``.
 
-        Draws from ``rng`` only for the channels that have a range.
+        Draws from ``rng``, in this order: the h levels ``~ U[h_range_ft]`` (``n_steps`` draws)
+        if ``h_range_ft`` is given, the V levels likewise, then, if ``random_sign``, the two
+        signs ``1 - 2 * rng.integers(0, 2, size=2)`` for ``[h, V]``.
         """
         levels = np.column_stack((self.h_ft, self.V_ftps)).astype(float)
         for column, rng_bounds in enumerate((self.h_range_ft, self.V_range_ftps)):
             if rng_bounds is not None:
                 levels[:, column] = rng.uniform(rng_bounds[0], rng_bounds[1], size=len(self.times_s))
+        if self.random_sign:
+            levels *= 1 - 2 * rng.integers(0, 2, size=2)
         return levels
 
 
@@ -198,7 +230,7 @@ class Disturbance:
     length_s: float = 4.0
 
     def __post_init__(self) -> None:
-        if self.kind not in DISTURBANCE_KINDS:
+        if not (isinstance(self.kind, str) and self.kind in DISTURBANCE_KINDS):
             raise ValueError(f"Disturbance.kind={self.kind!r} is not allowed; allowed: {DISTURBANCE_KINDS}")
         if not (_finite("Disturbance.scale", self.scale) >= 0):
             raise ValueError(f"Disturbance.scale must be >= 0, got {self.scale!r}")
@@ -206,6 +238,8 @@ class Disturbance:
             raise ValueError(f"Disturbance.start_s must be >= 0, got {self.start_s!r}")
         if not (_finite("Disturbance.length_s", self.length_s) > 0):
             raise ValueError(f"Disturbance.length_s must be > 0, got {self.length_s!r}")
+        if not isinstance(self.angles_in_deg, (bool, np.bool_)):
+            raise ValueError(f"Disturbance.angles_in_deg must be True or False, got {self.angles_in_deg!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-data form (JSON-serialisable)."""
@@ -213,8 +247,8 @@ class Disturbance:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Disturbance:
-        """Inverse of :meth:`to_dict`."""
-        return cls(**data)
+        """Inverse of :meth:`to_dict`; a non-dict or an unknown key raises ``ValueError`` naming it."""
+        return _from_mapping(cls, data)
 
     @property
     def active(self) -> bool:

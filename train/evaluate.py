@@ -105,7 +105,8 @@ def run_episode(
         dt=base.control_dt,
         terminated=bool(terminated),
         termination=info["termination"],
-        fault_onsets=[f.onset_s for f in base.scenario.faults],
+        # the runtime onset (drawn per episode where the spec has onset_range_s), one per expanded fault
+        fault_onsets=[f["onset_s"] for f in info["faults"]],
     )
     trace: dict[str, Any] = {}
     if trace_every:

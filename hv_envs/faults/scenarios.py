@@ -17,13 +17,13 @@ Families
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+import math
+import numbers
+from dataclasses import dataclass, field, fields
 from typing import Any
 
-import numpy as np
-
 from hv_envs.faults.spec import FaultSpec
-from hv_envs.tasks import Command, Disturbance
+from hv_envs.tasks import DISTURBANCE_PRESETS, Command, Disturbance
 
 __all__ = ["SCENARIOS", "SEED000_COMMAND", "SEED001_COMMAND", "Scenario", "get_scenario"]
 
@@ -36,6 +36,7 @@ SEED001_COMMAND = Command(times_s=(0.0,), h_ft=(1000.0,), V_ftps=(100.0,), zeta=
 SEED000_COMMAND = Command(times_s=(0.0, 250.0), h_ft=(1000.0, -1000.0), V_ftps=(100.0, -100.0), zeta=0.95, omega_n=0.03)
 
 FAMILIES = ("nominal", "design", "held_out")
+SEVERITIES = ("easy", "medium", "hard")
 
 
 @dataclass(frozen=True)
@@ -55,7 +56,8 @@ class Scenario:
     command : Command
         Step schedule and prefilter.
     disturbance : Disturbance
-        Additive disturbance on the state derivatives.
+        Additive disturbance on the state derivatives; a dict of its fields, or the name of one
+        of :data:`hv_envs.tasks.DISTURBANCE_PRESETS` (``"none"``, ``"seed000"``, ``"gust"``).
     duration_s : float, s
         Episode length (truncation).
     severity : str or None
@@ -72,15 +74,46 @@ class Scenario:
     severity: str | None = None
 
     def __post_init__(self) -> None:
-        if self.family not in FAMILIES:
+        for name in ("name", "description"):
+            if not isinstance(getattr(self, name), str):
+                raise ValueError(f"Scenario.{name} must be a string, got {getattr(self, name)!r}")
+        if not (isinstance(self.family, str) and self.family in FAMILIES):
             raise ValueError(f"Scenario.family={self.family!r} is not allowed; allowed: {FAMILIES}")
+        if self.severity is not None and not (isinstance(self.severity, str) and self.severity in SEVERITIES):
+            raise ValueError(f"Scenario.severity={self.severity!r} is not allowed; allowed: None or {SEVERITIES}")
+        if isinstance(self.faults, (str, bytes, dict, FaultSpec)) or not isinstance(self.faults, (list, tuple)):
+            raise ValueError(f"Scenario.faults must be a list of FaultSpec or dicts, got {self.faults!r}")
         object.__setattr__(self, "faults", tuple(FaultSpec.coerce(f) for f in self.faults))
-        if isinstance(self.command, dict):
+        if not isinstance(self.command, Command):
             object.__setattr__(self, "command", Command.from_dict(self.command))
-        if isinstance(self.disturbance, dict):
+        if isinstance(self.disturbance, str):
+            if self.disturbance not in DISTURBANCE_PRESETS:
+                raise ValueError(
+                    f"Scenario.disturbance={self.disturbance!r} is not a preset; allowed: a Disturbance, its dict, "
+                    f"or one of {sorted(DISTURBANCE_PRESETS)}"
+                )
+            object.__setattr__(self, "disturbance", DISTURBANCE_PRESETS[self.disturbance])
+        elif not isinstance(self.disturbance, Disturbance):
             object.__setattr__(self, "disturbance", Disturbance.from_dict(self.disturbance))
-        if not (np.isfinite(self.duration_s) and self.duration_s > 0):
-            raise ValueError(f"Scenario.duration_s must be finite and > 0, got {self.duration_s!r}")
+        duration = self.duration_s
+        if (
+            isinstance(duration, bool)
+            or not isinstance(duration, numbers.Real)
+            or not (math.isfinite(duration) and duration > 0)
+        ):
+            raise ValueError(f"Scenario.duration_s must be a finite number > 0 (s), got {duration!r}")
+        object.__setattr__(self, "duration_s", float(duration))
+
+    @property
+    def random(self) -> bool:
+        """Whether the scenario draws anything per episode (seeds then give different episodes).
+
+        Fault magnitudes in ``bounds``, onsets in ``onset_range_s``, sensor noise, random
+        walks, and the command's ranges and signs draw; nothing else does.
+        """
+        return self.command.random or any(
+            f.draws or f.kind == "noise" or f.variation == "random_walk" for f in self.faults
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-data form."""
@@ -97,9 +130,16 @@ class Scenario:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Scenario:
-        """Inverse of :meth:`to_dict`."""
-        data = dict(data)
-        data["faults"] = tuple(FaultSpec.from_dict(f) for f in data.get("faults", ()))
+        """Inverse of :meth:`to_dict`; unknown or missing keys raise ``ValueError`` naming them."""
+        if not isinstance(data, dict):
+            raise ValueError(f"a scenario must be a Scenario or a dict, got {type(data).__name__}: {data!r}")
+        names = [f.name for f in fields(cls)]
+        unknown = sorted(set(data) - set(names))
+        if unknown:
+            raise ValueError(f"Scenario got unknown keys {unknown}; allowed: {names}")
+        missing = [name for name in ("name", "description", "family") if name not in data]
+        if missing:
+            raise ValueError(f"Scenario is missing the required keys {missing}")
         return cls(**data)
 
     def to_json(self) -> str:
@@ -108,8 +148,12 @@ class Scenario:
 
     @classmethod
     def from_json(cls, text: str) -> Scenario:
-        """Inverse of :meth:`to_json`."""
-        return cls.from_dict(json.loads(text))
+        """Inverse of :meth:`to_json`; text that is not JSON raises ``ValueError``."""
+        try:
+            data = json.loads(text)
+        except (TypeError, json.JSONDecodeError) as err:
+            raise ValueError(f"Scenario.from_json needs JSON text, got {text!r:.80} ({err})") from err
+        return cls.from_dict(data)
 
 
 def _sensor(channel: str, kind: str, **kw: Any) -> FaultSpec:

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-__all__ = ["ACTUATOR_CHANNELS", "FAULT_KINDS", "SENSOR_CHANNELS", "FaultSpec"]
+__all__ = ["ACTUATOR_CHANNELS", "FAULT_KINDS", "NO_RAMP_KINDS", "SENSOR_CHANNELS", "FaultSpec"]
 
 #: Sensor channels: every state name of every vehicle, plus ``"all"`` (each state of the vehicle).
 SENSOR_CHANNELS = (
@@ -43,9 +44,17 @@ FAULT_KINDS: dict[str, dict[str, tuple[float, float] | None]] = {
         "gain": (0.0, 1.0),
         "bias": (-math.inf, math.inf),  # added offset, input units (-, rad)
         "stuck": None,  # holds the position at onset
+        "stuck_offset": (-math.inf, math.inf),  # holds the position at onset plus this offset, input units
         "limit": (0.0, 1.0),  # fraction of the deviation range about trim that remains
+        "rate_limit": (0.0, math.inf),  # largest rate of the applied input, input units per s (1/s, rad/s)
     },
 }
+
+#: Kinds that take no ramp: they hold or clip from onset on, with nothing to grow.
+NO_RAMP_KINDS = ("frozen", "stuck", "stuck_offset", "rate_limit")
+
+#: Fields every fault needs.
+REQUIRED_FIELDS = ("target", "channel", "kind")
 
 _ABOUT = ("trim", "zero")
 _VARIATION = ("constant", "random_walk")
@@ -66,8 +75,8 @@ class FaultSpec:
         expands to every channel of the vehicle, each with an independent draw.
     kind : str
         Sensor: ``gain``, ``bias``, ``drift``, ``frozen``, ``noise``. Actuator: ``gain``,
-        ``bias``, ``stuck``, ``limit``. Units of the magnitude are listed in
-        :data:`FAULT_KINDS`.
+        ``bias``, ``stuck``, ``stuck_offset``, ``limit``, ``rate_limit``. Units of the magnitude
+        are listed in :data:`FAULT_KINDS`; the formulas in :mod:`hv_envs.faults.library`.
     magnitude : float or None
         Fixed fault size. Exactly one of ``magnitude`` and ``bounds`` is given for kinds that
         take a size; neither for ``frozen`` and ``stuck``.
@@ -81,6 +90,9 @@ class FaultSpec:
         Random-walk standard deviation per sqrt(second), as a fraction of ``hi - lo``.
     onset_s : float, s
         Time at which the fault starts (nothing changes before it).
+    onset_range_s : (float, float) or None, s
+        If given, the onset is drawn per episode, ``onset ~ U[low, high]``, from the fault's
+        generator after its magnitude draw (``onset_s`` must then be left at 0).
     ramp_s : float, s
         Linear ramp from healthy to full size after onset (incipient fault); 0 = abrupt.
     duration_s : float or None, s
@@ -100,86 +112,109 @@ class FaultSpec:
     variation: str = "constant"
     walk_std: float = 0.0
     onset_s: float = 0.0
+    onset_range_s: tuple[float, float] | None = None
     ramp_s: float = 0.0
     duration_s: float | None = None
     about: str = "trim"
 
     def __post_init__(self) -> None:
-        if self.target not in FAULT_KINDS:
-            raise ValueError(f"FaultSpec.target={self.target!r} is not allowed; allowed: {tuple(FAULT_KINDS)}")
-        kinds = FAULT_KINDS[self.target]
-        if self.kind not in kinds:
-            raise ValueError(
-                f"FaultSpec.kind={self.kind!r} is not allowed for target={self.target!r}; allowed: {tuple(kinds)}"
-            )
-        channels = SENSOR_CHANNELS if self.target == "sensor" else ACTUATOR_CHANNELS
-        if self.channel not in channels:
-            raise ValueError(
-                f"FaultSpec.channel={self.channel!r} is not allowed for target={self.target!r}; allowed: {channels}"
-            )
-        allowed = kinds[self.kind]
+        self._check_choices()
+        allowed = FAULT_KINDS[self.target][self.kind]
+        for name in ("walk_std", "onset_s", "ramp_s"):
+            value = _number(f"FaultSpec.{name}", getattr(self, name))
+            if value < 0:
+                raise ValueError(f"FaultSpec.{name} must be finite and >= 0, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, value)
         if allowed is None:
             if self.magnitude is not None or self.bounds is not None:
-                raise ValueError(f"FaultSpec kind={self.kind!r} takes no magnitude or bounds")
-            if self.ramp_s != 0:
-                raise ValueError(f"FaultSpec.ramp_s must be 0 for kind={self.kind!r}, got {self.ramp_s!r}")
+                raise ValueError(
+                    f"FaultSpec kind={self.kind!r} takes no magnitude or bounds, got magnitude={self.magnitude!r}, "
+                    f"bounds={self.bounds!r}"
+                )
         else:
             if (self.magnitude is None) == (self.bounds is None):
-                raise ValueError(f"FaultSpec kind={self.kind!r} needs exactly one of magnitude and bounds")
-            lo_ok, hi_ok = allowed
+                raise ValueError(
+                    f"FaultSpec kind={self.kind!r} needs exactly one of magnitude and bounds, got "
+                    f"magnitude={self.magnitude!r}, bounds={self.bounds!r}"
+                )
             if self.magnitude is not None:
                 object.__setattr__(self, "magnitude", self._in_range("magnitude", self.magnitude, allowed))
             else:
-                if len(self.bounds) != 2:
-                    raise ValueError(f"FaultSpec.bounds must be (low, high), got {self.bounds!r}")
-                lo = self._in_range("bounds[0]", self.bounds[0], allowed)
-                hi = self._in_range("bounds[1]", self.bounds[1], allowed)
-                if lo > hi:
-                    raise ValueError(f"FaultSpec.bounds must have low <= high, got {self.bounds!r}")
-                object.__setattr__(self, "bounds", (lo, hi))
-        if self.variation not in _VARIATION:
-            raise ValueError(f"FaultSpec.variation={self.variation!r} is not allowed; allowed: {_VARIATION}")
+                lo, hi = _pair("FaultSpec.bounds", self.bounds)
+                object.__setattr__(
+                    self, "bounds", (self._in_range("bounds[0]", lo, allowed), self._in_range("bounds[1]", hi, allowed))
+                )
+        if self.kind in NO_RAMP_KINDS and self.ramp_s != 0:
+            raise ValueError(f"FaultSpec.ramp_s must be 0 for kind={self.kind!r}, got {self.ramp_s!r}")
         if self.variation == "random_walk" and self.bounds is None:
             raise ValueError("FaultSpec.variation='random_walk' needs bounds")
-        if self.about not in _ABOUT:
-            raise ValueError(f"FaultSpec.about={self.about!r} is not allowed; allowed: {_ABOUT}")
-        for name in ("walk_std", "onset_s", "ramp_s"):
-            value = float(getattr(self, name))
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"FaultSpec.{name} must be finite and >= 0, got {getattr(self, name)!r}")
-            object.__setattr__(self, name, value)
+        if self.onset_range_s is not None:
+            lo, hi = _pair("FaultSpec.onset_range_s", self.onset_range_s)
+            if lo < 0:
+                raise ValueError(f"FaultSpec.onset_range_s must be >= 0, got {self.onset_range_s!r}")
+            if self.onset_s != 0:
+                raise ValueError(
+                    f"FaultSpec.onset_s={self.onset_s!r} and onset_range_s={self.onset_range_s!r} are exclusive; "
+                    "leave onset_s at 0 when the onset is drawn"
+                )
+            object.__setattr__(self, "onset_range_s", (lo, hi))
         if self.duration_s is not None:
-            value = float(self.duration_s)
-            if not (math.isfinite(value) and value > 0):
+            value = _number("FaultSpec.duration_s", self.duration_s)
+            if value <= 0:
                 raise ValueError(f"FaultSpec.duration_s must be None or finite and > 0, got {self.duration_s!r}")
             object.__setattr__(self, "duration_s", value)
 
-    def _in_range(self, name: str, value: float, allowed: tuple[float, float]) -> float:
-        value = float(value)
+    def _check_choices(self) -> None:
+        _choice("FaultSpec.target", self.target, tuple(FAULT_KINDS))
+        kinds = tuple(FAULT_KINDS[self.target])
+        if not (isinstance(self.kind, str) and self.kind in kinds):
+            raise ValueError(
+                f"FaultSpec.kind={self.kind!r} is not allowed for target={self.target!r}; allowed: {kinds}"
+            )
+        channels = SENSOR_CHANNELS if self.target == "sensor" else ACTUATOR_CHANNELS
+        if not (isinstance(self.channel, str) and self.channel in channels):
+            raise ValueError(
+                f"FaultSpec.channel={self.channel!r} is not allowed for target={self.target!r}; allowed: {channels}"
+            )
+        _choice("FaultSpec.variation", self.variation, _VARIATION)
+        _choice("FaultSpec.about", self.about, _ABOUT)
+
+    def _in_range(self, name: str, value: Any, allowed: tuple[float, float]) -> float:
+        value = _number(f"FaultSpec.{name}", value)
         lo, hi = allowed
-        if not (math.isfinite(value) and lo <= value <= hi):
+        if not lo <= value <= hi:
             raise ValueError(
                 f"FaultSpec.{name}={value!r} is out of range for {self.target} {self.kind}; allowed: [{lo}, {hi}]"
             )
         return value
 
+    @property
+    def draws(self) -> tuple[str, ...]:
+        """What this fault draws at reset from its generator, in order (per expanded channel)."""
+        return (("magnitude",) if self.bounds is not None else ()) + (
+            ("onset",) if self.onset_range_s is not None else ()
+        )
+
     def to_dict(self) -> dict[str, Any]:
         """Plain-data form; ``FaultSpec.from_dict(spec.to_dict()) == spec``."""
         data = asdict(self)
-        if data["bounds"] is not None:
-            data["bounds"] = list(data["bounds"])
+        for key in ("bounds", "onset_range_s"):
+            if data[key] is not None:
+                data[key] = list(data[key])
         return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> FaultSpec:
-        """Build from a mapping; unknown keys raise ``ValueError`` naming them."""
+        """Build from a mapping; unknown or missing keys raise ``ValueError`` naming them."""
+        if not isinstance(data, dict):
+            raise ValueError(f"a fault must be a FaultSpec or a dict, got {type(data).__name__}: {data!r}")
         names = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - names)
         if unknown:
             raise ValueError(f"FaultSpec got unknown keys {unknown}; allowed: {sorted(names)}")
-        data = dict(data)
-        if data.get("bounds") is not None:
-            data["bounds"] = tuple(data["bounds"])
+        missing = [name for name in REQUIRED_FIELDS if name not in data]
+        if missing:
+            raise ValueError(f"FaultSpec is missing the required keys {missing} in {data!r}")
         return cls(**data)
 
     @classmethod
@@ -187,6 +222,29 @@ class FaultSpec:
         """Accept a spec or its dict form."""
         if isinstance(value, FaultSpec):
             return value
-        if isinstance(value, dict):
-            return cls.from_dict(value)
-        raise ValueError(f"a fault must be a FaultSpec or a dict, got {type(value).__name__}")
+        return cls.from_dict(value)
+
+
+def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> None:
+    if not (isinstance(value, str) and value in allowed):
+        raise ValueError(f"{name}={value!r} is not allowed; allowed: {allowed}")
+
+
+def _number(name: str, value: Any) -> float:
+    """``value`` as a finite float; a ``ValueError`` naming ``name`` otherwise (strings and bools included)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    return value
+
+
+def _pair(name: str, value: Any) -> tuple[float, float]:
+    """``(low, high)`` as finite floats with ``low <= high``."""
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
+        raise ValueError(f"{name} must be (low, high), got {value!r}")
+    lo, hi = (_number(f"{name}[{i}]", v) for i, v in enumerate(value))
+    if lo > hi:
+        raise ValueError(f"{name} must have low <= high, got {value!r}")
+    return lo, hi
