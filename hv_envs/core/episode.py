@@ -142,12 +142,11 @@ class EpisodePlan:
             vehicle.name,
         )  # fmt: skip
         command = scenario.command
-        random_levels = command.h_range_ft is not None or command.V_range_ftps is not None
         return cls(
             scenario=scenario,
             faults=template,
             times_s=np.asarray(command.times_s, dtype=float),
-            levels=None if random_levels else np.column_stack((command.h_ft, command.V_ftps)).astype(float),
+            levels=None if command.random else np.column_stack((command.h_ft, command.V_ftps)).astype(float),
             prefilter=prefilter_coefficients(command.zeta, command.omega_n, config.control_dt),
             disturbance=disturbance_args(scenario.disturbance, float(trim.x[RigidState.V])),
             max_steps=max(1, round(scenario.duration_s / config.control_dt)),

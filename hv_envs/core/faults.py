@@ -20,7 +20,14 @@ trim value and ``m`` the slot's current factor:
 * ``bias``: ``v + s m``; ``drift``: ``v + s m (t - onset)``;
 * ``noise``: ``v + s m n_k``, ``n_k`` standard normal, one per measurement;
 * ``frozen`` / ``stuck``: the value at the first step the fault is active, held;
-* ``limit``: ``v`` clipped to ``y* +/- (1 - s (1 - m)) * half range`` (actuators).
+  ``stuck_offset``: that value plus the offset ``m`` (a jam that moves the surface as it happens);
+* ``limit``: ``v`` clipped to ``y* +/- (1 - s (1 - m)) * half range`` (actuators);
+* ``rate_limit``: ``u_k = u_{k-1} + clip(v - u_{k-1}, -m (t_k - t_{k-1}), m (t_k - t_{k-1}))``
+  while active, ``u_k = v`` otherwise, with ``(u_{k-1}, t_{k-1})`` the slot's previous output and
+  time (trim and 0 at reset), updated on every step, active or not.
+
+Draws at reset: the magnitude ``m ~ U[bounds]`` where the spec has ``bounds``, the onset
+``t_on ~ U[onset_range_s]`` where it has a range (else ``onset_s``).
 
 Random numbers are counter-based (:mod:`hv_envs.core.rng`): a draw depends only on the row's
 episode key, the slot, the purpose and the step.
@@ -58,6 +65,7 @@ class FaultKind(IntEnum):
     NOISE = 4
     HOLD = 5
     LIMIT = 6
+    RATE_LIMIT = 7
 
 
 #: ``(target, FaultSpec.kind)`` -> kernel code.
@@ -70,7 +78,9 @@ KIND_CODES: dict[tuple[str, str], FaultKind] = {
     ("actuator", "gain"): FaultKind.GAIN,
     ("actuator", "bias"): FaultKind.BIAS,
     ("actuator", "stuck"): FaultKind.HOLD,
+    ("actuator", "stuck_offset"): FaultKind.HOLD,
     ("actuator", "limit"): FaultKind.LIMIT,
+    ("actuator", "rate_limit"): FaultKind.RATE_LIMIT,
 }
 
 
@@ -83,6 +93,7 @@ class FaultInt(IntEnum):
     ABOUT_ZERO = 3  # 1: a gain scales the total signal; 0: the deviation from trim
     BOUNDED = 4  # 1: the factor is drawn in [LOW, HIGH] at reset
     RANDOM_WALK = 5  # 1: the factor moves as a reflected random walk in [LOW, HIGH]
+    ONSET_RANGED = 6  # 1: the onset is drawn in [ONSET_LOW, ONSET_HIGH] at reset
 
 
 class FaultFloat(IntEnum):
@@ -92,12 +103,17 @@ class FaultFloat(IntEnum):
     LOW = 1
     HIGH = 2
     WALK_STD = 3  # random-walk standard deviation per sqrt(s), fraction of HIGH - LOW
-    ONSET = 4
-    RAMP = 5
-    DURATION = 6  # inf: permanent
-    NOMINAL = 7  # trim value of the channel
-    HALF_RANGE = 8  # action half-range of the channel (actuators), inf for sensors
-    SEVERITY = 9  # s(t) at the last application
+    ONSET = 4  # the episode's onset (drawn where ONSET_RANGED)
+    ONSET_LOW = 5
+    ONSET_HIGH = 6
+    RAMP = 7
+    DURATION = 8  # inf: permanent
+    NOMINAL = 9  # trim value of the channel
+    HALF_RANGE = 10  # action half-range of the channel (actuators), inf for sensors
+    SEVERITY = 11  # s(t) at the last application
+    OFFSET = 12  # a hold's offset from the held value (stuck_offset's size), channel units
+    PREV_VALUE = 13  # a rate limit's previous output and time
+    PREV_TIME = 14
 
 
 N_INT, N_FLOAT = len(FaultInt), len(FaultFloat)
@@ -155,12 +171,15 @@ def build_template(
             ints[FaultInt.ABOUT_ZERO] = int(spec.about == "zero")
             ints[FaultInt.BOUNDED] = int(spec.bounds is not None)
             ints[FaultInt.RANDOM_WALK] = int(spec.variation == "random_walk")
+            ints[FaultInt.ONSET_RANGED] = int(spec.onset_range_s is not None)
             floats = [0.0] * N_FLOAT
             lo, hi = spec.bounds if spec.bounds is not None else (math.nan, math.nan)
             floats[FaultFloat.VALUE] = math.nan if spec.magnitude is None else spec.magnitude
             floats[FaultFloat.LOW], floats[FaultFloat.HIGH] = lo, hi
             floats[FaultFloat.WALK_STD] = spec.walk_std
             floats[FaultFloat.ONSET] = spec.onset_s
+            if spec.onset_range_s is not None:
+                floats[FaultFloat.ONSET_LOW], floats[FaultFloat.ONSET_HIGH] = spec.onset_range_s
             floats[FaultFloat.RAMP] = spec.ramp_s
             floats[FaultFloat.DURATION] = math.inf if spec.duration_s is None else spec.duration_s
             floats[FaultFloat.NOMINAL] = float(x_trim[index] if sensor else u_trim[index])
@@ -189,12 +208,20 @@ def draw_row(fi, ff, key):
     for j in range(fi.shape[0]):
         if fi[j, FaultInt.TARGET] == 0:
             continue
-        if fi[j, FaultInt.KIND] == FaultKind.HOLD:
-            ff[j, FaultFloat.VALUE] = math.nan
-        elif fi[j, FaultInt.BOUNDED]:
-            lo, hi = ff[j, FaultFloat.LOW], ff[j, FaultFloat.HIGH]
-            ff[j, FaultFloat.VALUE] = lo + (hi - lo) * uniform(key, j, Purpose.MAGNITUDE, 0)
-        ff[j, FaultFloat.SEVERITY] = 0.0
+        f = ff[j]
+        if fi[j, FaultInt.BOUNDED]:
+            f[FaultFloat.VALUE] = f[FaultFloat.LOW] + (f[FaultFloat.HIGH] - f[FaultFloat.LOW]) * uniform(
+                key, j, Purpose.MAGNITUDE, 0
+            )
+        if fi[j, FaultInt.ONSET_RANGED]:
+            lo, hi = f[FaultFloat.ONSET_LOW], f[FaultFloat.ONSET_HIGH]
+            f[FaultFloat.ONSET] = lo + (hi - lo) * uniform(key, j, Purpose.ONSET, 0)
+        if fi[j, FaultInt.KIND] == FaultKind.HOLD:  # the size is the offset; the value is held later
+            f[FaultFloat.OFFSET] = 0.0 if math.isnan(f[FaultFloat.VALUE]) else f[FaultFloat.VALUE]
+            f[FaultFloat.VALUE] = math.nan
+        f[FaultFloat.PREV_VALUE] = f[FaultFloat.NOMINAL]
+        f[FaultFloat.PREV_TIME] = 0.0
+        f[FaultFloat.SEVERITY] = 0.0
 
 
 @njit(cache=True, inline="always")
@@ -212,9 +239,12 @@ def _corrupt(kind, about_zero, f, s, v, t, key, slot, step):
         return v + s * m * normal(key, slot, Purpose.NOISE, step)
     if kind == FaultKind.HOLD:
         if math.isnan(m):
-            f[FaultFloat.VALUE] = v
-            return v
+            m = f[FaultFloat.VALUE] = v + f[FaultFloat.OFFSET]
         return m
+    if kind == FaultKind.RATE_LIMIT:
+        prev = f[FaultFloat.PREV_VALUE]
+        most = m * (t - f[FaultFloat.PREV_TIME])
+        return min(max(v, prev - most), prev + most)
     # LIMIT
     nominal = f[FaultFloat.NOMINAL]
     width = (1.0 - s * (1.0 - m)) * f[FaultFloat.HALF_RANGE]
@@ -233,9 +263,12 @@ def apply_row(target, t, values, fi, ff, key, step):
         f = ff[j]
         s = severity(f, t)
         f[FaultFloat.SEVERITY] = s
+        c = fi[j, FaultInt.CHANNEL]
+        kind = fi[j, FaultInt.KIND]
         if s > 0.0:
-            c = fi[j, FaultInt.CHANNEL]
-            values[c] = _corrupt(fi[j, FaultInt.KIND], fi[j, FaultInt.ABOUT_ZERO], f, s, values[c], t, key, j, step)
+            values[c] = _corrupt(kind, fi[j, FaultInt.ABOUT_ZERO], f, s, values[c], t, key, j, step)
+        if kind == FaultKind.RATE_LIMIT:  # remembers every step's output, active or not
+            f[FaultFloat.PREV_VALUE], f[FaultFloat.PREV_TIME] = values[c], t
 
 
 @njit(cache=True)

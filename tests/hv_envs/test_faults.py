@@ -232,3 +232,40 @@ def test_gym_make_scenario_override():
     env = gym.make("HypersonicSensorFault-v0", scenario="sensor_bias_h_hard")
     _, info = env.reset(seed=0)
     assert info["faults"][0]["kind"] == "bias" and info["faults"][0]["value"] == 500.0
+
+
+def test_rate_limit_and_stuck_offset_follow_their_formulas():
+    rate = 0.04  # rad/s
+    env = make(
+        [
+            FaultSpec("actuator", "delta_e", "rate_limit", magnitude=rate),
+            FaultSpec("actuator", "Phi", "stuck_offset", magnitude=0.05, onset_s=0.2),
+        ]
+    )
+    env.reset(seed=0)
+    dt = env.unwrapped.control_dt
+    u_trim = env.unwrapped.trim_point.u
+    previous = u_trim[1]
+    held = None
+    for k in range(10):
+        _, _, _, _, info = env.step(np.array([0.3, 1.0], dtype=np.float32))
+        applied = info["u_applied"]
+        # the elevator leaves trim (its first applied value) at the limited rate towards full up
+        np.testing.assert_allclose(applied[1] - previous, rate * dt if k else 0.0, rtol=1e-12)
+        previous = applied[1]
+        if k * dt >= 0.2 - 1e-12:  # Phi jams at the value entering the fault, moved by the offset
+            held = info["u_commanded"][0] + 0.05 if held is None else held
+            assert applied[0] == held and info["faults"][1]["value"] == held
+        else:
+            assert applied[0] == info["u_commanded"][0] and np.isnan(info["faults"][1]["value"])
+
+
+def test_onset_windows_draw_per_seed_and_report_the_drawn_onset():
+    env = make([FaultSpec("sensor", "h", "bias", magnitude=100.0, onset_range_s=(1.0, 3.0))])
+    onsets = {env.reset(seed=s)[1]["faults"][0]["onset_s"] for s in range(10)}
+    assert len(onsets) == 10 and all(1.0 <= t <= 3.0 for t in onsets)
+    _, info = env.reset(seed=4)
+    onset = info["faults"][0]["onset_s"]
+    for _ in range(80):
+        _, _, _, _, info = env.step(np.zeros(2, dtype=np.float32))
+        assert info["faults"][0]["active"] == (info["time_s"] >= onset)

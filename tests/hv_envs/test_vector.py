@@ -174,6 +174,9 @@ EVERY_KIND = [
     {"target": "actuator", "channel": "delta_e", "kind": "bias", "magnitude": 0.002, "onset_s": 0.2},
     {"target": "actuator", "channel": "delta_e", "kind": "limit", "magnitude": 0.3, "onset_s": 0.6},
     {"target": "actuator", "channel": "Phi", "kind": "stuck", "onset_s": 1.0, "duration_s": 0.3},
+    {"target": "actuator", "channel": "delta_e", "kind": "stuck_offset", "bounds": [-0.01, 0.01],
+     "onset_range_s": [0.8, 1.2]},
+    {"target": "actuator", "channel": "Phi", "kind": "rate_limit", "magnitude": 0.05, "onset_range_s": [0.1, 0.4]},
 ]  # fmt: skip
 
 
