@@ -18,6 +18,7 @@ preserved.
 from __future__ import annotations
 
 import argparse
+import ast
 import json
 import signal
 import time
@@ -32,7 +33,7 @@ import yaml
 import hv_envs
 from train.evaluate import git_revision
 
-__all__ = ["TrainArgs", "main", "make_vec_env", "train", "write_obs_normalization"]
+__all__ = ["TrainArgs", "main", "make_vec_env", "parse_hyperparameter", "train", "write_obs_normalization"]
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ALGOS = ("ppo", "sac", "td3")
@@ -86,13 +87,75 @@ def default_env_kwargs(env_id: str) -> dict[str, Any]:
     return dict(table.get(env_id, {}))
 
 
-def _eval_kwarg(value: Any) -> Any:
-    """rl-zoo writes some values as Python expressions in strings (``"dict(net_arch=[64])"``)."""
+#: Names a hyper-parameter string may use (rl-zoo writes ``"dict(activation_fn=nn.ReLU, net_arch=[64])"``):
+#: ``dict`` and the activation modules of ``torch.nn`` (as ``nn.X`` or ``th.nn.X``), nothing else.
+TORCH_ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "SiLU", "GELU", "Sigmoid", "Softplus", "Identity")
+
+
+def _parse_node(node: ast.AST, text: str) -> Any:
+    """Evaluate one node of the whitelisted grammar: literals, ``dict(k=v, ...)`` and ``nn.<activation>``."""
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict":
+        if node.args or any(k.arg is None for k in node.keywords):
+            raise ValueError(f"hyper-parameter {text!r}: dict(...) takes keyword arguments only")
+        return {k.arg: _parse_node(k.value, text) for k in node.keywords}
+    if isinstance(node, ast.List):
+        return [_parse_node(e, text) for e in node.elts]
+    if isinstance(node, ast.Tuple):
+        return tuple(_parse_node(e, text) for e in node.elts)
+    if isinstance(node, ast.Dict) and None not in node.keys:
+        return {_parse_node(k, text): _parse_node(v, text) for k, v in zip(node.keys, node.values, strict=True)}
+    if isinstance(node, ast.Attribute):
+        dotted = ast.unparse(node)
+        module, _, name = dotted.rpartition(".")
+        if module in ("nn", "th.nn", "torch.nn") and name in TORCH_ACTIVATIONS:
+            import torch.nn
+
+            return getattr(torch.nn, name)
+        raise ValueError(
+            f"hyper-parameter {text!r}: {dotted!r} is not allowed; "
+            f"allowed names: dict, nn.<{'|'.join(TORCH_ACTIVATIONS)}>"
+        )
+    try:  # numbers, strings, booleans, None, signed numbers
+        return ast.literal_eval(node)
+    except ValueError:
+        raise ValueError(
+            f"hyper-parameter {text!r}: {ast.unparse(node)!r} is not allowed; allowed: Python literals, "
+            f"dict(key=value, ...) and nn.<{'|'.join(TORCH_ACTIVATIONS)}>"
+        ) from None
+
+
+def parse_hyperparameter(value: Any) -> Any:
+    """A hyper-parameter value as rl-zoo writes it, parsed without ``eval``.
+
+    rl-zoo writes some values as Python expressions in strings (``"dict(net_arch=[64])"``,
+    ``"{'norm_obs': True}"``, ``"lin_3e-4"``). Strings that open with ``dict(``, ``[``, ``{`` or
+    ``(`` are parsed by a whitelisted grammar: Python literals, ``dict(key=value, ...)`` and
+    ``nn.<activation>`` (:data:`TORCH_ACTIVATIONS`); ``"lin_<x>"`` is a linear schedule from x to
+    0. Other values pass unchanged.
+
+    Raises
+    ------
+    ValueError
+        If the string uses anything else (a call, a name, an import, an operator).
+
+    Examples
+    --------
+    >>> parse_hyperparameter("dict(log_std_init=-2.0, net_arch=dict(pi=[64, 64], vf=[64]))")
+    {'log_std_init': -2.0, 'net_arch': {'pi': [64, 64], 'vf': [64]}}
+    >>> parse_hyperparameter("[__import__('os').getpid()]")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: hyper-parameter "[__import__('os').getpid()]": "__import__('os').getpid()" is not allowed; ...
+    """
     if isinstance(value, str) and value.startswith("lin_"):
         start = float(value.removeprefix("lin_"))
         return lambda progress: progress * start
-    if isinstance(value, str) and value.startswith(("dict(", "[", "{")):
-        return eval(value, {"dict": dict, "True": True, "False": False})  # noqa: S307  (rl-zoo's convention)
+    if isinstance(value, str) and value.startswith(("dict(", "[", "{", "(")):
+        try:
+            tree = ast.parse(value, mode="eval")
+        except SyntaxError as err:
+            raise ValueError(f"hyper-parameter {value!r} is not a Python expression ({err.msg})") from None
+        return _parse_node(tree.body, value)
     return value
 
 
@@ -168,12 +231,12 @@ def train(args: TrainArgs) -> Path:
     n_timesteps = int(args.timesteps or hp.pop("n_timesteps", 100_000))
     hp.pop("n_timesteps", None)
     n_envs = int(hp.pop("n_envs", 1))
-    normalize = _eval_kwarg(hp.pop("normalize", False))
+    normalize = parse_hyperparameter(hp.pop("normalize", False))
     wrappers = _wrappers(hp.pop("env_wrapper", None))
     noise_type, noise_std = hp.pop("noise_type", None), float(hp.pop("noise_std", 0.1))
     env_kwargs = {**default_env_kwargs(args.env), **args.env_kwargs}
     policy = hp.pop("policy", "MlpPolicy")
-    algo_kwargs = {k: _eval_kwarg(v) for k, v in hp.items()}
+    algo_kwargs = {k: parse_hyperparameter(v) for k, v in hp.items()}
     if noise_type == "normal":
         from stable_baselines3.common.noise import NormalActionNoise
 
@@ -207,6 +270,10 @@ def train(args: TrainArgs) -> Path:
     if args.resume and progress.is_file():  # SB3's CSV logger truncates: keep the earlier segment's log
         progress.rename(progress.with_name(f"progress_until_{model.num_timesteps}.csv"))
     model.set_logger(configure(str(out / "logs"), formats))
+    if "tensorboard" in formats:
+        print(f"TensorBoard log directory: {out / 'logs'}  (tensorboard --logdir {out / 'logs'})", flush=True)
+    else:
+        print(f"CSV log directory: {out / 'logs'} (tensorboard is not installed)", flush=True)
 
     eval_env = None
     callbacks = [
@@ -278,22 +345,78 @@ def train(args: TrainArgs) -> Path:
     return out
 
 
+def _json_object(text: str) -> dict[str, Any]:
+    """``--env-kwargs``: a JSON object."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise argparse.ArgumentTypeError(f"--env-kwargs {text!r} is not JSON ({err.msg})") from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(
+            f'--env-kwargs {text!r} must be a JSON object, like \'{{"observation": "full"}}\''
+        )
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``python -m train.sb3`` (every flag documented)."""
+    defaults = TrainArgs()
+    parser = argparse.ArgumentParser(
+        prog="python -m train.sb3",
+        description=__doc__.splitlines()[0],
+    )
+    parser.add_argument("--algo", default=defaults.algo, choices=ALGOS, help="algorithm (default: %(default)s)")
+    parser.add_argument(
+        "--env",
+        default=defaults.env,
+        choices=sorted(hv_envs.ENV_IDS),
+        metavar="ID",
+        help="env id to train on: %(choices)s (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--timesteps", type=int, default=None, help="total env steps (default: n_timesteps of the hyper-parameter file)"
+    )
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=defaults.seed,
+        help="seed of the agent and (plus rank) of each env (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--env-kwargs",
+        type=_json_object,
+        default={},
+        help="extra gym.make kwargs as a JSON object, merged over train/hyperparams/env_kwargs.yml (default: none)",
+    )
+    parser.add_argument(
+        "--config", default=None, help="hyper-parameter file in rl-zoo format (default: train/hyperparams/<algo>.yml)"
+    )
+    parser.add_argument("--out", default=None, help="run directory (default: runs/sb3/<algo>_<env>_s<seed>)")
+    parser.add_argument("--resume", action="store_true", help="continue from the run directory's latest checkpoint")
+    parser.add_argument(
+        "--eval-freq",
+        type=int,
+        default=defaults.eval_freq,
+        help="evaluate on a held-out fault every N steps, 0: never (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--checkpoint-freq",
+        type=int,
+        default=defaults.checkpoint_freq,
+        help="save a checkpoint every N steps (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--progress-bar",
+        action=argparse.BooleanOptionalAction,
+        default=defaults.progress_bar,
+        help="show a progress bar, needs tqdm and rich (default: on)",
+    )
+    return parser
+
+
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    defaults = TrainArgs()
-    parser.add_argument("--algo", default=defaults.algo, choices=ALGOS)
-    parser.add_argument("--env", default=defaults.env)
-    parser.add_argument("--timesteps", type=int, default=None)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--env-kwargs", type=json.loads, default={})
-    parser.add_argument("--config", default=None)
-    parser.add_argument("--out", default=None)
-    parser.add_argument("--resume", action="store_true")
-    parser.add_argument("--eval-freq", type=int, default=defaults.eval_freq)
-    parser.add_argument("--checkpoint-freq", type=int, default=defaults.checkpoint_freq)
-    parser.add_argument("--no-progress-bar", action="store_true")
-    a = parser.parse_args(argv)
+    a = build_parser().parse_args(argv)
     out = train(
         TrainArgs(
             a.algo,
@@ -306,7 +429,7 @@ def main(argv: list[str] | None = None) -> None:
             a.resume,
             a.eval_freq,
             a.checkpoint_freq,
-            not a.no_progress_bar,
+            a.progress_bar,
         )
     )
     print(f"saved to {out}")
