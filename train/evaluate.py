@@ -9,9 +9,12 @@ interrupted and resumed.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
+import inspect
 import json
+import multiprocessing
 import os
+import queue
+import signal
 import subprocess
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -180,7 +183,23 @@ def _one_torch_thread() -> int | None:
     return previous
 
 
+def _worker_init() -> None:
+    """Pool worker set-up: one torch thread, and Ctrl-C left to the parent.
+
+    A terminal's Ctrl-C reaches the whole process group; the parent alone decides what to keep
+    and then terminates the workers, so a worker must not die on its own mid-episode.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _one_torch_thread()
+
+
 def _run_local(jobs: list[Job], workers: int, trace_every: int) -> Iterator[dict[str, Any]]:
+    """Records in completion order; on Ctrl-C, the finished ones, then ``KeyboardInterrupt``.
+
+    At most ``workers`` jobs are in flight, so no worker starts an episode after Ctrl-C; the
+    pool is terminated on the way out (``Pool.__exit__``), so the running episodes are
+    discarded at once instead of being flown and thrown away.
+    """
     if workers <= 1:
         previous = _one_torch_thread()
         try:
@@ -192,10 +211,44 @@ def _run_local(jobs: list[Job], workers: int, trace_every: int) -> Iterator[dict
 
                 torch.set_num_threads(previous)
         return
-    with cf.ProcessPoolExecutor(max_workers=workers, initializer=_one_torch_thread) as pool:
-        futures = [pool.submit(run_job, asdict(job), trace_every) for job in jobs]
-        for future in cf.as_completed(futures):
-            yield future.result()
+    finished: queue.SimpleQueue = queue.SimpleQueue()  # records, or a job's exception
+    queued = iter(jobs)
+    with multiprocessing.get_context().Pool(workers, initializer=_worker_init) as pool:
+
+        def submit() -> int:
+            job = next(queued, None)
+            if job is None:
+                return 0
+            pool.apply_async(run_job, (asdict(job), trace_every), callback=finished.put, error_callback=finished.put)
+            return 1
+
+        in_flight = sum(submit() for _ in range(workers))
+        try:
+            while in_flight:
+                result = finished.get()
+                in_flight -= 1
+                if isinstance(result, BaseException):
+                    raise result
+                in_flight += submit()
+                yield result
+        except KeyboardInterrupt:
+            yield from _in_transit(finished, in_flight)
+            raise
+
+
+#: After Ctrl-C, how long to wait for a result already on its way from a worker (s).
+_IN_TRANSIT_S = 0.2
+
+
+def _in_transit(finished: queue.SimpleQueue, in_flight: int) -> Iterator[dict[str, Any]]:
+    """The records that arrive within :data:`_IN_TRANSIT_S` of each other, without waiting for running episodes."""
+    for _ in range(in_flight):
+        try:
+            result = finished.get(timeout=_IN_TRANSIT_S)
+        except queue.Empty:
+            return
+        if not isinstance(result, BaseException):
+            yield result
 
 
 def _run_ray(jobs: list[Job], trace_every: int) -> Iterator[dict[str, Any]]:
@@ -227,23 +280,56 @@ def evaluate(
     executor : {"local", "ray", "serial"}
         Local processes, a Ray cluster, or this process.
     workers : int or None
-        Local processes (default: the number of CPUs).
+        Local processes, >= 1 (default: the number of CPUs).
     trace_every : int
         Keep every n-th step of each episode in ``record["trace"]`` (0: no trace).
     on_record : callable or None
         Called with each record as it completes (incremental writing, progress bars).
+
+    Raises
+    ------
+    KeyboardInterrupt
+        On Ctrl-C (SIGINT), within about a second: every episode finished by then has been
+        passed to ``on_record``; the running and queued ones are discarded (local executor).
+    ValueError
+        On an unknown executor or ``workers`` < 1.
     """
     if executor not in EXECUTORS:
         raise ValueError(f"executor={executor!r} is not allowed; allowed: {EXECUTORS}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"workers={workers!r} is not allowed; allowed: an integer >= 1, or None for the CPU count")
     jobs = list(jobs)
     if executor == "ray":
         stream = _run_ray(jobs, trace_every)
     else:
         n = 1 if executor == "serial" else (workers or os.cpu_count() or 1)
         stream = _run_local(jobs, n, trace_every)
-    records = []
-    for record in stream:
+    records: list[dict[str, Any]] = []
+
+    def deliver(record: dict[str, Any]) -> None:
         records.append(record)
         if on_record is not None:
             on_record(record)
+
+    try:
+        for record in stream:
+            deliver(record)
+    except KeyboardInterrupt as interrupt:
+        _deliver_finished(stream, interrupt, deliver)
+        raise
     return sorted(records, key=lambda r: r["key"])
+
+
+def _deliver_finished(
+    stream: Iterator[dict[str, Any]], interrupt: KeyboardInterrupt, deliver: Callable[[dict[str, Any]], None]
+) -> None:
+    """Ctrl-C came while a record was being delivered: let the stream hand over what has finished."""
+    if inspect.getgeneratorstate(stream) != inspect.GEN_SUSPENDED:  # the stream itself was interrupted
+        return
+    try:
+        record = stream.throw(interrupt)
+        while True:
+            deliver(record)
+            record = next(stream)
+    except (KeyboardInterrupt, StopIteration):
+        return

@@ -64,3 +64,67 @@ def test_sb3_cli_help_prog_and_progress_bar_pair(capsys):
     with pytest.raises(SystemExit):
         parser.parse_args(["--env-kwargs", "[1]"])
     assert "must be a JSON object" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ the executor (train.evaluate)
+
+_INTERRUPTED_RUN = """
+import json, sys
+from pathlib import Path
+import train.evaluate as ev
+
+out = Path(sys.argv[1])
+fly = ev.run_job
+
+
+def marked(job, trace_every=0):  # runs in the workers (fork): marks each episode that finished
+    record = fly(job, trace_every)
+    (out / f"finished_{job['seed']}").touch()
+    return record
+
+
+ev.run_job = marked
+jobs = [ev.Job("lqr_integral", "HypersonicSensorFault-v0", "nominal", s, {"observation": "full", "episode_s": 4.0})
+        for s in range(400)]
+store = (out / "records.jsonl").open("a")
+try:
+    ev.evaluate(jobs, workers=2, on_record=lambda r: (store.write(json.dumps(r["seed"]) + "\\n"), store.flush()))
+except KeyboardInterrupt:
+    sys.exit(130)
+sys.exit(0)
+"""
+
+
+def test_ctrl_c_stops_the_local_executor_at_once_and_keeps_every_finished_episode(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = tmp_path / "run.py"
+    script.write_text(_INTERRUPTED_RUN)
+    store = tmp_path / "records.jsonl"
+    env = {**os.environ, "PYTHONPATH": os.getcwd()}
+    proc = subprocess.Popen([sys.executable, str(script), str(tmp_path)], env=env, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not (store.is_file() and len(store.read_text().splitlines()) >= 6):
+        assert proc.poll() is None and time.monotonic() < deadline, "the run ended before it was interrupted"
+        time.sleep(0.05)
+    sent = time.monotonic()
+    os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the parent and its workers
+    assert proc.wait(timeout=30) == 130
+    stopped_s = time.monotonic() - sent
+    recorded = {int(line) for line in store.read_text().splitlines()}
+    finished = {int(p.name.removeprefix("finished_")) for p in tmp_path.glob("finished_*")}
+    assert stopped_s < 2.0, f"stopped {stopped_s:.2f} s after SIGINT"
+    assert recorded == finished, f"finished but not recorded: {sorted(finished - recorded)}"
+    assert len(recorded) < 400
+
+
+@pytest.mark.parametrize("workers", [0, -3, 1.5, "2", True])
+def test_bad_worker_counts_are_refused(workers):
+    from train.evaluate import evaluate
+
+    with pytest.raises(ValueError, match=f"workers={workers!r} is not allowed"):
+        evaluate([], workers=workers)
