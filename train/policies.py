@@ -21,8 +21,20 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
-__all__ = ["BUILTIN", "ZOO_DIR", "PolicySpec", "ZooAgent", "build_policy", "policy_spec", "zoo_specs"]
+__all__ = [
+    "BUILTIN",
+    "ZOO_DIR",
+    "AgentRun",
+    "PolicySpec",
+    "ZooAgent",
+    "check_observation_space",
+    "read_agent_run",
+    "build_policy",
+    "policy_spec",
+    "zoo_specs",
+]
 
 ZOO_DIR = Path(__file__).resolve().parent / "zoo"
 
@@ -148,12 +160,21 @@ def policy_spec(name: str) -> PolicySpec:
     if name in zoo:
         return zoo[name]
     if name.endswith(".zip"):
-        path = Path(name)
-        if not path.is_file():
-            raise ValueError(f"policy {name!r}: no such SB3 model file")
-        card_path = path.with_name("card.json")
-        card = json.loads(card_path.read_text()) if card_path.is_file() else {}
-        return PolicySpec(name, f"SB3 model {path.name}", dict(card.get("env_kwargs", {})), kind="rl")
+        run = read_agent_run(Path(name))
+        if run.env_id is None:
+            return PolicySpec(name, f"SB3 model {run.model_path.name}", dict(run.env_kwargs), kind="rl")
+        import gymnasium as gym
+
+        env = gym.make(run.env_id, **run.env_kwargs)
+        check_observation_space(run, _observation_shape(run.model_path), env)  # fail before any episode flies
+        return PolicySpec(
+            name,
+            f"SB3 model {run.model_path.name} ({run.source}, trained on {run.env_id})",
+            dict(run.env_kwargs),
+            (env.unwrapped.vehicle.name,),
+            kind="rl",
+            env_ids=(run.env_id,),
+        )
     if ":" in name:
         module, _, attr = name.partition(":")
         try:
@@ -171,24 +192,221 @@ def policy_spec(name: str) -> PolicySpec:
     raise ValueError(f"policy {name!r} is unknown; built-in and zoo policies: {allowed}, or module:callable, or a .zip")
 
 
-class ZooAgent:
-    """An SB3 model with its saved observation normalization, behind the shared ``predict``."""
+@dataclass(frozen=True)
+class AgentRun:
+    """What a training run says about one of its models: algorithm, env and observation normalization.
 
-    def __init__(self, model_path: Path, algo: str | None = None) -> None:
+    Read by :func:`read_agent_run` from the model's directory: a ``python -m train.sb3`` run or
+    a zoo agent (``config.json``, ``obs_normalization.json`` or ``vecnormalize.pkl``), or an
+    rl-zoo3 run (``<env_id>/config.yml``, ``args.yml``, ``env_kwargs.yml``, ``vecnormalize.pkl``).
+    """
+
+    model_path: Path
+    source: str
+    """``"hv-ftc-bench run"``, ``"rl-zoo3 run"`` or ``"bare model"`` (nothing found beside it)."""
+    algo: str | None = None
+    env_id: str | None = None
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    obs_mean: np.ndarray | None = None
+    """Observation normalization (``VecNormalize``): mean, variance, epsilon and clip; None if not normalized."""
+    obs_var: np.ndarray | None = None
+    epsilon: float = 1e-8
+    clip_obs: float = 10.0
+
+
+class _RlZooLoader(yaml.SafeLoader):
+    """rl-zoo3 dumps its ``config.yml``/``args.yml`` as ``OrderedDict``s; read those as dicts, nothing else unsafe."""
+
+
+def _ordered_dict(loader: yaml.SafeLoader, node: yaml.Node) -> dict[str, Any]:
+    (pairs,) = loader.construct_sequence(node, deep=True)
+    return {key: value for key, value in pairs}
+
+
+_RlZooLoader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict", _ordered_dict)
+
+
+def _read_yaml(path: Path) -> dict[str, Any]:
+    try:
+        return yaml.load(path.read_text(), Loader=_RlZooLoader) or {}  # noqa: S506  (a SafeLoader subclass)
+    except yaml.YAMLError as err:
+        raise ValueError(f"{path}: not a readable rl-zoo3 yml file ({err})") from None
+
+
+def _read_zip_data(path: Path) -> dict[str, Any]:
+    """The JSON ``data`` entry of an SB3 zip; a ValueError naming the file if it is not one."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            return json.loads(archive.read("data").decode())
+    except (zipfile.BadZipFile, KeyError, UnicodeDecodeError, json.JSONDecodeError, OSError) as err:
+        raise ValueError(
+            f"policy {str(path)!r} is not a stable-baselines3 model zip (an archive with a JSON 'data' entry): "
+            f"{type(err).__name__}: {err}"
+        ) from None
+
+
+def _observation_shape(path: Path) -> tuple[int, ...] | None:
+    """The model's observation shape as SB3 writes it into ``data`` (None if it cannot be read without unpickling)."""
+    space = _read_zip_data(path).get("observation_space", {})
+    shape = space.get("_shape") if isinstance(space, dict) else None
+    return tuple(shape) if shape is not None else None
+
+
+def _normalization_from_vecnormalize(path: Path) -> dict[str, Any]:
+    import pickle
+
+    try:
+        with path.open("rb") as handle:
+            vec_normalize = pickle.load(handle)  # noqa: S301  (as trusted as the model zip itself; see the README)
+    except Exception as err:  # noqa: BLE001  (a broken pickle raises anything)
+        raise ValueError(f"{path}: cannot read the VecNormalize statistics ({type(err).__name__}: {err})") from None
+    if not getattr(vec_normalize, "norm_obs", True):
+        return {}
+    rms = vec_normalize.obs_rms
+    return {
+        "obs_mean": np.asarray(rms.mean),
+        "obs_var": np.asarray(rms.var),
+        "epsilon": float(vec_normalize.epsilon),
+        "clip_obs": float(vec_normalize.clip_obs),
+    }
+
+
+def _normalization(directories: list[Path], model_path: Path) -> dict[str, Any]:
+    """JSON statistics first (no unpickling), then ``vecnormalize.pkl``; a checkpoint's own statistics first."""
+    steps = model_path.stem.removeprefix("model_").removesuffix("_steps")
+    candidates = [model_path.with_name(f"model_vecnormalize_{steps}_steps.pkl")] if steps.isdigit() else []
+    candidates += [d / name for d in directories for name in ("obs_normalization.json", "vecnormalize.pkl")]
+    for path in candidates:
+        if path.suffix == ".json" and path.is_file():
+            data = json.loads(path.read_text())
+            return {
+                "obs_mean": np.asarray(data["mean"]),
+                "obs_var": np.asarray(data["var"]),
+                "epsilon": float(data["epsilon"]),
+                "clip_obs": float(data["clip_obs"]),
+            }
+        if path.is_file():
+            return _normalization_from_vecnormalize(path)
+    return {}
+
+
+def _rl_zoo_params_dir(model_path: Path) -> Path | None:
+    """rl-zoo3 saves ``<run>/<env_id>.zip`` (and best_model.zip, checkpoints) beside ``<run>/<env_id>/args.yml``."""
+    for directory in (model_path.parent, model_path.parent.parent):
+        subdirs = [d for d in sorted(directory.iterdir()) if d.is_dir() and (d / "config.yml").is_file()]
+        if subdirs:
+            return subdirs[0]
+    return None
+
+
+def read_agent_run(model_path: Path) -> AgentRun:
+    """Read what the run directory of ``model_path`` says about the model (see :class:`AgentRun`).
+
+    Raises
+    ------
+    ValueError
+        If the file does not exist or is not an SB3 model zip, naming the file.
+    """
+    model_path = Path(model_path)
+    if not model_path.is_file():
+        raise ValueError(f"policy {str(model_path)!r}: no such SB3 model file")
+    _read_zip_data(model_path)
+    directories = [model_path.parent, model_path.parent.parent]  # the run, or the run of a checkpoint
+    for directory in directories:
+        config_path = directory / "config.json"
+        if config_path.is_file():
+            config = json.loads(config_path.read_text())
+            args = config.get("args", {})
+            return AgentRun(
+                model_path,
+                "hv-ftc-bench run",
+                args.get("algo"),
+                args.get("env"),
+                dict(config.get("env_kwargs", {})),
+                **_normalization(directories, model_path),
+            )
+    params = _rl_zoo_params_dir(model_path)
+    if params is not None:
+        args = _read_yaml(params / "args.yml") if (params / "args.yml").is_file() else {}
+        hyperparams = _read_yaml(params / "config.yml")
+        env_kwargs = dict(hyperparams.get("env_kwargs") or {})
+        if (params / "env_kwargs.yml").is_file():
+            env_kwargs.update(_read_yaml(params / "env_kwargs.yml"))
+        env_kwargs.update(args.get("env_kwargs") or {})
+        normalization = _normalization([params], model_path) if hyperparams.get("normalize") else {}
+        return AgentRun(
+            model_path, "rl-zoo3 run", args.get("algo"), args.get("env", params.name), env_kwargs, **normalization
+        )
+    return AgentRun(model_path, "bare model", **_normalization([model_path.parent], model_path))
+
+
+def _env_kwargs_giving(shape: tuple[int, ...], env: Any) -> list[dict[str, Any]]:
+    """The observation kwargs under which ``env``'s id observes ``shape`` (to say what a model needs)."""
+    import gymnasium as gym
+
+    found = []
+    for observation in ("outputs", "full"):
+        for last_action in (False, True):
+            kwargs = {"observation": observation, "include_last_action": last_action}
+            if gym.make(env.spec.id, **kwargs).observation_space.shape == shape:
+                found.append(kwargs)
+    return found
+
+
+def check_observation_space(run: AgentRun, model_shape: tuple[int, ...] | None, env: Any) -> None:
+    """Fail early when the model cannot read ``env``'s observations.
+
+    Raises
+    ------
+    ValueError
+        If the shapes differ, saying which env kwargs the model needs.
+    """
+    env_shape = env.observation_space.shape
+    if model_shape is None or tuple(model_shape) == tuple(env_shape):
+        return
+    needs = run.env_kwargs or (_env_kwargs_giving(tuple(model_shape), env) if env.spec is not None else [])
+    raise ValueError(
+        f"policy {str(run.model_path)!r} ({run.source}) observes shape {tuple(model_shape)} but the env "
+        f"{getattr(env.spec, 'id', env)} gives {tuple(env_shape)}; the model needs env kwargs {needs or 'unknown'}"
+        + ("" if run.env_kwargs else " (none were found beside the model: pass them with the env)")
+    )
+
+
+class ZooAgent:
+    """An SB3 model with its run's observation normalization, behind the shared ``predict``.
+
+    Loading a model unpickles objects from its zip (and from ``vecnormalize.pkl``): only load
+    models you trust, as for ``stable_baselines3`` itself.
+
+    Parameters
+    ----------
+    model_path : Path
+        ``model.zip`` of a ``python -m train.sb3`` run or a zoo agent, an rl-zoo3 run's model, or any SB3 zip.
+    algo : str or None
+        ``"ppo"``, ``"sac"`` or ``"td3"``; default: from the run, else from the zip.
+    env : gymnasium.Env or None
+        If given, the model's observation space is checked against it.
+    """
+
+    def __init__(self, model_path: Path, algo: str | None = None, env: Any = None) -> None:
         import stable_baselines3 as sb3
 
-        algo = algo or _algo_from_zip(model_path)
-        cls = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo.lower()]
-        self.model = cls.load(str(model_path), device="cpu")
-        self.name = model_path.parent.name
-        stats = model_path.with_name("obs_normalization.json")
-        if stats.is_file():
-            data = json.loads(stats.read_text())
-            self._mean = np.asarray(data["mean"])
-            self._std = np.sqrt(np.asarray(data["var"]) + data["epsilon"])
-            self._clip = data["clip_obs"]
-        else:
-            self._mean = None
+        self.run = read_agent_run(Path(model_path))
+        if env is not None:
+            check_observation_space(self.run, _observation_shape(self.run.model_path), env)
+        algo = (algo or self.run.algo or _algo_from_zip(self.run.model_path)).lower()
+        classes = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}
+        if algo not in classes:
+            raise ValueError(f"policy {str(model_path)!r}: algo={algo!r} is not allowed; allowed: {sorted(classes)}")
+        try:
+            self.model = classes[algo].load(str(self.run.model_path), device="cpu")
+        except Exception as err:  # noqa: BLE001  (a damaged zip raises anything from zipfile, pickle or torch)
+            raise ValueError(f"policy {str(model_path)!r}: cannot load the {algo.upper()} model ({err!r})") from None
+        self.name = self.run.model_path.parent.name
+        self._mean = self.run.obs_mean
+        if self._mean is not None:
+            self._std = np.sqrt(self.run.obs_var + self.run.epsilon)
+            self._clip = self.run.clip_obs
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         obs = np.asarray(observation, dtype=np.float32)
@@ -198,9 +416,7 @@ class ZooAgent:
 
 
 def _algo_from_zip(path: Path) -> str:
-    with zipfile.ZipFile(path) as archive:
-        data = json.loads(archive.read("data").decode())
-    policy_class = json.dumps(data.get("policy_class", {}))
+    policy_class = json.dumps(_read_zip_data(path).get("policy_class", {}))
     for algo in ("sac", "td3"):
         if f"stable_baselines3.{algo}." in policy_class:
             return algo
@@ -216,9 +432,9 @@ def build_policy(name: str, env: Any) -> Any:
     if name.startswith("zoo/"):
         directory = ZOO_DIR / name.removeprefix("zoo/")
         card = json.loads((directory / "card.json").read_text())
-        return ZooAgent(directory / "model.zip", card["algo"])
+        return ZooAgent(directory / "model.zip", card["algo"], env)
     if name.endswith(".zip"):
-        return ZooAgent(Path(name))
+        return ZooAgent(Path(name), env=env)
     policy_spec(name)  # validates
     module, _, attr = name.partition(":")
     return getattr(importlib.import_module(module), attr)(env)

@@ -1,7 +1,9 @@
 """Hardening: safe config parsing, CLIs, agent loading, the JSONL store, interruption, packaging."""
 
-import json
+import contextlib
+import io
 
+import numpy as np
 import pytest
 import yaml
 
@@ -128,3 +130,157 @@ def test_bad_worker_counts_are_refused(workers):
 
     with pytest.raises(ValueError, match=f"workers={workers!r} is not allowed"):
         evaluate([], workers=workers)
+
+
+# ------------------------------------------------------------------ loading agents (train.policies)
+
+ENV_ID = "HypersonicSensorFault-v0"
+AGENT_KWARGS = {"observation": "full", "include_last_action": True}
+
+
+@pytest.fixture(scope="module")
+def our_run(tmp_path_factory):
+    """A tiny ``python -m train.sb3`` run (PPO, full observation and last action, VecNormalize)."""
+    import train.sb3 as sb3_module
+    from train.sb3 import TrainArgs, train
+
+    original = sb3_module.load_hyperparams
+    sb3_module.load_hyperparams = lambda args: {
+        **original(args),
+        "n_steps": 64,
+        "batch_size": 64,
+        "n_epochs": 1,
+        "n_envs": 2,
+    }
+    try:
+        out = tmp_path_factory.mktemp("runs") / "ppo_run"
+        printed = io.StringIO()
+        with contextlib.redirect_stdout(printed):
+            train(TrainArgs("ppo", ENV_ID, 128, 0, out=str(out), eval_freq=0, checkpoint_freq=128, progress_bar=False))
+    finally:
+        sb3_module.load_hyperparams = original
+    (out.parent / "stdout.txt").write_text(printed.getvalue())
+    return out
+
+
+@pytest.fixture(scope="module")
+def rl_zoo_run(tmp_path_factory):
+    """A run directory laid out as rl-zoo3 2.9 writes it (exp_manager.save_trained_model / _save_config)."""
+    from collections import OrderedDict
+
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    run = tmp_path_factory.mktemp("logs") / "ppo" / f"{ENV_ID}_1"
+    params = run / ENV_ID
+    params.mkdir(parents=True)
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make(ENV_ID, episode_s=2.0, **AGENT_KWARGS)]))
+    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu")
+    model.learn(64)
+    model.save(run / ENV_ID)
+    venv.save(str(params / "vecnormalize.pkl"))
+    (params / "config.yml").write_text(yaml.dump(OrderedDict([("normalize", True), ("policy", "MlpPolicy")])))
+    args = OrderedDict([("algo", "ppo"), ("env", ENV_ID), ("env_kwargs", dict(AGENT_KWARGS)), ("seed", 0)])
+    (params / "args.yml").write_text(yaml.dump(args))
+    return run, venv
+
+
+def test_our_own_run_flies_with_its_env_kwargs_and_normalization(our_run, capsys):
+    from train.evaluate import Job, run_job
+    from train.policies import policy_spec, read_agent_run
+
+    run = read_agent_run(our_run / "model.zip")
+    assert run.source == "hv-ftc-bench run" and run.env_kwargs == AGENT_KWARGS and run.obs_mean.shape == (13,)
+    spec = policy_spec(str(our_run / "model.zip"))
+    assert spec.env_kwargs == AGENT_KWARGS and spec.env_ids == (ENV_ID,)
+    record = run_job(Job(spec.name, ENV_ID, "nominal", 0, {**spec.env_kwargs, "episode_s": 2.0}))
+    assert record["steps"] >= 1
+    checkpoint = read_agent_run(our_run / "checkpoints" / "model_128_steps.zip")  # a checkpoint: its own statistics
+    assert checkpoint.env_kwargs == AGENT_KWARGS and checkpoint.obs_mean is not None
+
+
+def test_training_prints_the_tensorboard_directory(our_run):
+    assert f"TensorBoard log directory: {our_run / 'logs'}" in (our_run.parent / "stdout.txt").read_text()
+    assert list((our_run / "logs").glob("events.out.tfevents.*"))
+
+
+def test_rl_zoo3_run_reads_args_yml_and_vecnormalize(rl_zoo_run):
+    import gymnasium as gym
+
+    from train.policies import ZooAgent, policy_spec, read_agent_run
+
+    run_dir, venv = rl_zoo_run
+    model_path = run_dir / f"{ENV_ID}.zip"
+    run = read_agent_run(model_path)
+    assert (run.source, run.algo, run.env_id, run.env_kwargs) == ("rl-zoo3 run", "ppo", ENV_ID, AGENT_KWARGS)
+    np.testing.assert_array_equal(run.obs_mean, venv.obs_rms.mean)
+    assert policy_spec(str(model_path)).env_kwargs == AGENT_KWARGS
+    env = gym.make(ENV_ID, **AGENT_KWARGS)
+    obs, _ = env.reset(seed=0)
+    agent = ZooAgent(model_path, env=env)
+    expected, _ = agent.model.predict(venv.normalize_obs(obs), deterministic=True)
+    np.testing.assert_array_equal(agent.predict(obs)[0], expected)  # normalized as rl-zoo3's enjoy does
+
+
+def test_an_unsafe_yml_tag_in_an_rl_zoo_run_is_refused(rl_zoo_run, tmp_path):
+    import shutil
+
+    from train.policies import read_agent_run
+
+    run_dir = tmp_path / "run"
+    shutil.copytree(rl_zoo_run[0], run_dir)
+    (run_dir / ENV_ID / "args.yml").write_text("!!python/object/apply:os.system ['touch pwned']\n")
+    with pytest.raises(ValueError, match="args.yml: not a readable rl-zoo3 yml"):
+        read_agent_run(run_dir / f"{ENV_ID}.zip")
+    assert not (tmp_path / "pwned").exists()
+
+
+def test_an_observation_mismatch_fails_early_naming_the_env_kwargs(our_run, tiny_bare_zip):
+    import gymnasium as gym
+
+    from train.policies import build_policy
+
+    with pytest.raises(ValueError, match=r"observes shape \(13,\) but the env .* gives \(8,\).*include_last_action"):
+        build_policy(str(our_run / "model.zip"), gym.make(ENV_ID))
+    with pytest.raises(ValueError, match=r"needs env kwargs \[\{'observation': 'full'"):
+        build_policy(str(tiny_bare_zip), gym.make(ENV_ID))  # no run beside it: the kwargs that fit are named
+
+
+@pytest.fixture(scope="module")
+def tiny_bare_zip(tmp_path_factory):
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    model = PPO("MlpPolicy", gym.make(ENV_ID, observation="full", episode_s=2.0), n_steps=32, batch_size=32, seed=0)
+    path = tmp_path_factory.mktemp("bare") / "agent.zip"
+    model.save(path)
+    return path
+
+
+def test_a_corrupted_zip_is_a_value_error_naming_the_file(tmp_path, tiny_bare_zip):
+    import zipfile
+
+    from train.policies import ZooAgent, policy_spec
+
+    garbage = tmp_path / "garbage.zip"
+    garbage.write_bytes(b"not a zip at all")
+    truncated = tmp_path / "truncated.zip"
+    truncated.write_bytes(tiny_bare_zip.read_bytes()[:2000])
+    no_data = tmp_path / "no_data.zip"
+    with zipfile.ZipFile(no_data, "w") as archive:
+        archive.writestr("policy.pth", b"")
+    bad_json = tmp_path / "bad_json.zip"
+    with zipfile.ZipFile(bad_json, "w") as archive:
+        archive.writestr("data", b"{not json")
+    for path in (garbage, truncated, no_data, bad_json):
+        with pytest.raises(ValueError, match=f"{path.name}' is not a stable-baselines3 model zip"):
+            policy_spec(str(path))
+        with pytest.raises(ValueError, match=path.name):
+            ZooAgent(path)
+    broken_weights = tmp_path / "broken_weights.zip"  # valid data, damaged policy weights
+    with zipfile.ZipFile(tiny_bare_zip) as src, zipfile.ZipFile(broken_weights, "w") as dst:
+        for item in src.namelist():
+            dst.writestr(item, b"garbage" if item == "policy.pth" else src.read(item))
+    with pytest.raises(ValueError, match="broken_weights.zip'.*cannot load the PPO model"):
+        ZooAgent(broken_weights)
