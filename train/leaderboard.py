@@ -315,16 +315,41 @@ def write_plots(records: list[dict[str, Any]], suite: Suite, directory: Path) ->
 
 
 def _load_done(path: Path) -> dict[str, dict[str, Any]]:
+    """The records of a JSONL store, by key; a line cut by a crash mid-write is skipped."""
     done = {}
     if path.is_file():
         for line in path.read_text().splitlines():
             if line.strip():
                 try:
                     record = json.loads(line)
-                except json.JSONDecodeError:  # a line cut by an interrupt
+                except json.JSONDecodeError:  # a line cut by a crash: its episode is flown again
                     continue
                 done[record["key"]] = record
     return done
+
+
+def repair_store(path: Path) -> int:
+    """Make a JSONL store safe to append to: drop a torn last line; return the number of bytes dropped.
+
+    A crash mid-write leaves the last line without its newline; the next run's first record
+    would then be written onto it, and both would be lost. The torn line's episode is flown
+    again on resume.
+    """
+    if not path.is_file():
+        return 0
+    data = path.read_bytes()
+    if not data or data.endswith(b"\n"):
+        return 0
+    keep = data.rfind(b"\n") + 1  # 0 if the store is one torn line
+    with path.open("r+b") as handle:
+        handle.truncate(keep)
+    return len(data) - keep
+
+
+def _append_record(handle: Any, record: dict[str, Any]) -> None:
+    """One record, one line, flushed at once (what a crash can cut is only this line)."""
+    handle.write(json.dumps(record, sort_keys=True, default=str) + "\n")
+    handle.flush()
 
 
 def run(
@@ -357,6 +382,7 @@ def run(
     store = state_dir / "episodes.jsonl"
     if fresh and store.exists():
         store.unlink()
+    repair_store(store)
     done = _load_done(store)
     todo = [j for j in jobs if j.key not in done]
     if max_jobs is not None:
@@ -375,8 +401,7 @@ def run(
     with store.open("a") as handle:
 
         def on_record(record: dict[str, Any]) -> None:
-            handle.write(json.dumps(record, sort_keys=True, default=str) + "\n")
-            handle.flush()
+            _append_record(handle, record)
             done[record["key"]] = record
             if bar is not None:
                 bar.update(1)
@@ -397,23 +422,69 @@ def run(
     return records
 
 
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``python -m train.leaderboard`` (every flag documented)."""
+    parser = argparse.ArgumentParser(
+        prog="python -m train.leaderboard",
+        description=__doc__.splitlines()[0],
+        epilog="Loading a .zip policy (and its vecnormalize.pkl) unpickles arbitrary Python objects, which can run "
+        "code: only pass models you trust, as stable-baselines3 warns for its own load().",
+    )
+    parser.add_argument("--suite", default="default", choices=sorted(SUITES), help="scenario suite (default: default)")
+    parser.add_argument(
+        "--policy",
+        action="append",
+        help="policy to evaluate, repeatable: a built-in or zoo/<name>, module:factory, a SB3 model .zip "
+        "(WARNING: a .zip is unpickled and can run code; load only files you trust), or 'all' for every built-in "
+        "and zoo agent next to the others (default: all built-ins and zoo agents)",
+    )
+    parser.add_argument(
+        "--executor", default="local", choices=["local", "ray", "serial"], help="where episodes run (default: local)"
+    )
+    parser.add_argument(
+        "--workers", type=int, default=None, help="local worker processes, >= 1 (default: the number of CPUs)"
+    )
+    parser.add_argument("--fresh", action="store_true", help="ignore episodes recorded by an earlier run")
+    parser.add_argument(
+        "--out-dir",
+        type=Path,
+        default=None,
+        help="directory for episodes.{csv,json} and the plots (default: results/leaderboard[_<suite>])",
+    )
+    parser.add_argument(
+        "--markdown", type=Path, default=None, help="ranked tables to write (default: LEADERBOARD[_<suite>].md)"
+    )
+    parser.add_argument(
+        "--state-dir",
+        type=Path,
+        default=None,
+        help="directory of the resumable episode store episodes.jsonl (default: runs/leaderboard/<suite>)",
+    )
+    return parser
+
+
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--suite", default="default", choices=sorted(SUITES))
-    parser.add_argument("--policy", action="append", help="policy name (repeat); default: all built-ins and zoo")
-    parser.add_argument("--executor", default="local", choices=["local", "ray", "serial"])
-    parser.add_argument("--workers", type=int, default=None)
-    parser.add_argument("--fresh", action="store_true", help="ignore episodes recorded by an earlier run")
-    parser.add_argument("--out-dir", type=Path, default=None)
-    parser.add_argument("--markdown", type=Path, default=None)
-    args = parser.parse_args(argv)
+    args = build_parser().parse_args(argv)
     started = time.perf_counter()
     policies = args.policy
     if policies:
         policies = list(dict.fromkeys(default_policies() + policies)) if "all" in policies else policies
         policies = [p for p in policies if p != "all"]
-    records = run(args.suite, policies, args.executor, args.workers, args.fresh, args.out_dir, args.markdown)
+    try:
+        records = run(
+            args.suite,
+            policies,
+            args.executor,
+            args.workers,
+            args.fresh,
+            args.out_dir,
+            args.markdown,
+            state_dir=args.state_dir,
+        )
+    except KeyboardInterrupt:
+        print("interrupted: every finished episode is in the store; run the same command again to finish")
+        raise SystemExit(130) from None
     print(f"{len(records)} episodes, wall time {time.perf_counter() - started:.1f} s")
 
 

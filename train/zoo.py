@@ -16,6 +16,7 @@ import argparse
 import csv
 import json
 import shutil
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +35,24 @@ def _progress_rows(run_dir: Path) -> list[dict[str, str]]:
     return sorted(rows, key=lambda r: float(r.get("time/total_timesteps") or 0.0))
 
 
+def _monitor_curve(run_dir: Path, window: int = 20) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Steps, mean episode reward and length over the last ``window`` episodes from SB3 ``*.monitor.csv`` files.
+
+    rl-zoo3 logs no ``progress.csv`` by default, only a Monitor file per env.
+    """
+    episodes = []
+    for path in run_dir.glob("*monitor.csv"):
+        lines = path.read_text().splitlines()[1:]  # the first line is Monitor's JSON header
+        episodes += [(float(r["t"]), float(r["r"]), float(r["l"])) for r in csv.DictReader(lines)]
+    episodes.sort()
+    if not episodes:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    _, reward, length = (np.array(column) for column in zip(*episodes, strict=True))
+    kernel = np.ones(window) / window
+    smooth = [np.convolve(np.pad(v, (window - 1, 0), mode="edge"), kernel, mode="valid") for v in (reward, length)]
+    return np.cumsum(length), smooth[0], smooth[1]
+
+
 def _learning_curve(run_dir: Path, out: Path, checkpoint: int | None = None) -> None:
     import matplotlib
 
@@ -44,6 +63,8 @@ def _learning_curve(run_dir: Path, out: Path, checkpoint: int | None = None) -> 
     steps = np.array([float(r["time/total_timesteps"]) for r in rows])
     reward = np.array([float(r["rollout/ep_rew_mean"]) for r in rows])
     length = np.array([float(r["rollout/ep_len_mean"]) for r in rows])
+    if not rows:
+        steps, reward, length = _monitor_curve(run_dir)
     fig, axes = plt.subplots(2, 1, figsize=(6, 4.5), sharex=True)
     axes[0].plot(steps, reward)
     axes[0].set_ylabel("episode reward")
@@ -65,6 +86,10 @@ def add(run_dir: Path, name: str, card: bool = True, checkpoint: int | None = No
     ``checkpoint``: ship the run's checkpoint at that many steps (model and its observation
     statistics) instead of the final model; ``why`` says in the card why it was chosen.
     """
+    if not (run_dir / "config.json").is_file():
+        if checkpoint is not None:
+            raise ValueError(f"checkpoint={checkpoint!r}: only runs of python -m train.sb3 ship checkpoints")
+        return _add_rl_zoo_run(run_dir, name, card)
     config = json.loads((run_dir / "config.json").read_text())
     target = ZOO_DIR / name
     target.mkdir(parents=True, exist_ok=True)
@@ -84,6 +109,57 @@ def add(run_dir: Path, name: str, card: bool = True, checkpoint: int | None = No
             with statistics.open("rb") as handle:
                 write_obs_normalization(pickle.load(handle), target / "obs_normalization.json")
     _learning_curve(run_dir, target / "learning_curve.png", checkpoint)
+    _write_card_json(run_dir, target, config, checkpoint, why)
+    if card:
+        write_card(name)
+    return target
+
+
+def _add_rl_zoo_run(run_dir: Path, name: str, card: bool) -> Path:
+    """``add`` for an rl-zoo3 run (``<run>/<env_id>.zip``, ``<run>/<env_id>/{config,args}.yml``, ``vecnormalize.pkl``).
+
+    The zoo entry gets the same files as one of ours: ``config.json`` (rebuilt from the yml
+    files), ``obs_normalization.json`` (from ``vecnormalize.pkl``), the model and the card.
+    """
+    from train.policies import _read_yaml, read_agent_run
+
+    models = sorted(run_dir.glob("*.zip"), key=lambda p: (p.name == "best_model.zip", p.name))
+    params = [d for d in sorted(run_dir.iterdir()) if d.is_dir() and (d / "args.yml").is_file()]
+    if not params or not models:
+        raise ValueError(
+            f"run_dir={str(run_dir)!r} is neither a train.sb3 run (no config.json) nor an rl-zoo3 run "
+            "(<env_id>.zip beside <env_id>/args.yml)"
+        )
+    model = run_dir / f"{params[0].name}.zip" if (run_dir / f"{params[0].name}.zip").is_file() else models[0]
+    run = read_agent_run(model)
+    args = _read_yaml(params[0] / "args.yml")
+    with zipfile.ZipFile(model) as archive:
+        steps = json.loads(archive.read("data").decode()).get("num_timesteps")
+    config = {
+        "args": {"algo": run.algo, "env": run.env_id, "seed": args.get("seed"), "resume": False},
+        "hyperparams": _read_yaml(params[0] / "config.yml"),
+        "env_kwargs": run.env_kwargs,
+        "num_timesteps": steps,
+        "source": f"rl-zoo3 run {run_dir.resolve()}",
+        "command": (params[0] / "command.txt").read_text() if (params[0] / "command.txt").is_file() else None,
+    }
+    target = ZOO_DIR / name
+    target.mkdir(parents=True, exist_ok=True)
+    (target / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
+    shutil.copy(model, target / "model.zip")
+    if run.obs_mean is not None:
+        statistics = {"mean": run.obs_mean.tolist(), "var": run.obs_var.tolist(), "epsilon": run.epsilon}
+        (target / "obs_normalization.json").write_text(json.dumps({**statistics, "clip_obs": run.clip_obs}))
+    _learning_curve(run_dir, target / "learning_curve.png")
+    _write_card_json(run_dir, target, config, None, None)
+    if card:
+        write_card(name)
+    return target
+
+
+def _write_card_json(
+    run_dir: Path, target: Path, config: dict[str, Any], checkpoint: int | None, why: str | None
+) -> None:
     import gymnasium as gym
 
     import hv_envs  # noqa: F401
@@ -119,9 +195,6 @@ def add(run_dir: Path, name: str, card: bool = True, checkpoint: int | None = No
             f"checkpoint at {checkpoint} of the run's {config.get('num_timesteps')} steps" + (f": {why}" if why else "")
         ]
     (target / "card.json").write_text(json.dumps(meta, indent=2, sort_keys=True))
-    if card:
-        write_card(name)
-    return target
 
 
 def write_card(name: str, from_leaderboard: Path | None = None) -> Path:
@@ -190,20 +263,25 @@ def write_card(name: str, from_leaderboard: Path | None = None) -> Path:
     return target / "README.md"
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Command-line entry point."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-    a = sub.add_parser("add")
-    a.add_argument("run_dir", type=Path)
-    a.add_argument("--name", required=True)
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``python -m train.zoo`` (every flag documented)."""
+    parser = argparse.ArgumentParser(prog="python -m train.zoo", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="{add,card}", help="what to do")
+    a = sub.add_parser("add", help="copy a finished run (ours or rl-zoo3's) into train/zoo/<name> and write its card")
+    a.add_argument("run_dir", type=Path, help="run directory: runs/sb3/<run> or an rl-zoo3 logs/<algo>/<env>_<n>")
+    a.add_argument("--name", required=True, help="directory name under train/zoo/ (the policy is zoo/<name>)")
     a.add_argument("--no-card", action="store_true", help="copy the run and write card.json only")
     a.add_argument("--checkpoint", type=int, default=None, help="ship this checkpoint (steps), not the final model")
     a.add_argument("--why", default=None, help="why that checkpoint (goes into the card)")
-    c = sub.add_parser("card")
-    c.add_argument("name")
-    c.add_argument("--from-leaderboard", type=Path, default=None, help="reuse this store's episodes")
-    args = parser.parse_args(argv)
+    c = sub.add_parser("card", help="evaluate a zoo agent and (re)write its README.md model card")
+    c.add_argument("name", help="the agent's directory name under train/zoo/")
+    c.add_argument("--from-leaderboard", type=Path, default=None, help="reuse this store's episodes (episodes.jsonl)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command-line entry point."""
+    args = build_parser().parse_args(argv)
     if args.command == "add":
         print(add(args.run_dir, args.name, not args.no_card, args.checkpoint, args.why))
     else:

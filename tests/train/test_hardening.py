@@ -2,6 +2,7 @@
 
 import contextlib
 import io
+import json
 
 import numpy as np
 import pytest
@@ -175,7 +176,11 @@ def rl_zoo_run(tmp_path_factory):
     run = tmp_path_factory.mktemp("logs") / "ppo" / f"{ENV_ID}_1"
     params = run / ENV_ID
     params.mkdir(parents=True)
-    venv = VecNormalize(DummyVecEnv([lambda: gym.make(ENV_ID, episode_s=2.0, **AGENT_KWARGS)]))
+    from stable_baselines3.common.monitor import Monitor
+
+    venv = VecNormalize(
+        DummyVecEnv([lambda: Monitor(gym.make(ENV_ID, episode_s=2.0, **AGENT_KWARGS), filename=str(run / "0"))])
+    )
     model = PPO("MlpPolicy", venv, n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu")
     model.learn(64)
     model.save(run / ENV_ID)
@@ -284,3 +289,91 @@ def test_a_corrupted_zip_is_a_value_error_naming_the_file(tmp_path, tiny_bare_zi
             dst.writestr(item, b"garbage" if item == "policy.pth" else src.read(item))
     with pytest.raises(ValueError, match="broken_weights.zip'.*cannot load the PPO model"):
         ZooAgent(broken_weights)
+
+
+def test_zoo_add_takes_an_rl_zoo3_run(rl_zoo_run, tmp_path, monkeypatch):
+    import gymnasium as gym
+
+    import train.policies
+    import train.zoo
+    from train.policies import build_policy, policy_spec
+
+    monkeypatch.setattr(train.zoo, "ZOO_DIR", tmp_path / "zoo")
+    monkeypatch.setattr(train.policies, "ZOO_DIR", tmp_path / "zoo")
+    target = train.zoo.add(rl_zoo_run[0], "ppo_from_rl_zoo", card=False)
+    card = json.loads((target / "card.json").read_text())
+    assert (card["algo"], card["env_id"], card["env_kwargs"], card["timesteps"]) == ("ppo", ENV_ID, AGENT_KWARGS, 64)
+    stats = json.loads((target / "obs_normalization.json").read_text())
+    np.testing.assert_allclose(stats["mean"], rl_zoo_run[1].obs_rms.mean)
+    assert (target / "learning_curve.png").stat().st_size > 0
+    spec = policy_spec("zoo/ppo_from_rl_zoo")
+    assert spec.env_kwargs == AGENT_KWARGS and spec.env_ids == (ENV_ID,)
+    agent = build_policy("zoo/ppo_from_rl_zoo", gym.make(ENV_ID, **AGENT_KWARGS))
+    assert agent.predict(gym.make(ENV_ID, **AGENT_KWARGS).reset(seed=0)[0])[0].shape == (2,)
+    with pytest.raises(ValueError, match="neither a train.sb3 run"):
+        train.zoo.add(tmp_path, "nothing", card=False)
+
+
+@pytest.mark.parametrize("module", ["train.sb3", "train.zoo", "train.leaderboard"])
+def test_every_cli_flag_has_help_and_the_prog_is_python_m(module):
+    import argparse
+    import importlib
+
+    parser = importlib.import_module(module).build_parser()
+    assert parser.prog == f"python -m {module}"
+    parsers = [parser] + [
+        sub
+        for action in parser._actions
+        if isinstance(action, argparse._SubParsersAction)
+        for sub in action.choices.values()
+    ]
+    for p in parsers:
+        for action in p._actions:
+            assert action.help, f"{module}: {action.option_strings or action.dest} has no help"
+
+
+# ------------------------------------------------------------------ the JSONL store (train.leaderboard)
+
+
+def test_a_torn_last_line_is_repaired_and_the_next_record_starts_a_fresh_line(tmp_path):
+    from train.leaderboard import _append_record, _load_done, repair_store
+
+    store = tmp_path / "episodes.jsonl"
+    first, second, third = ({"key": k, "score": i} for i, k in enumerate("abc"))
+    with store.open("a") as handle:
+        _append_record(handle, first)
+        _append_record(handle, second)
+    whole = store.read_bytes()
+    store.write_bytes(whole[:-7])  # a crash mid-write of the second record
+    assert set(_load_done(store)) == {"a"}  # the torn line is skipped
+    assert repair_store(store) == len(whole) - 7 - len(json.dumps(first, sort_keys=True)) - 1
+    assert store.read_bytes().endswith(b"\n") and repair_store(store) == 0
+    with store.open("a") as handle:
+        _append_record(handle, third)
+    assert set(_load_done(store)) == {"a", "c"}  # before: "c" was written onto the torn line and lost
+    assert all(json.loads(line) for line in store.read_text().splitlines())
+    one_torn_line = tmp_path / "torn.jsonl"
+    one_torn_line.write_text('{"key": "a", "sc')
+    assert repair_store(one_torn_line) == 16 and one_torn_line.read_text() == ""
+
+
+def test_a_resumed_leaderboard_refies_only_the_torn_episode(tmp_path):
+    from train import leaderboard
+
+    kwargs = dict(
+        suite_name="smoke",
+        policies=["lqr_integral"],
+        executor="serial",
+        out_dir=tmp_path / "out",
+        markdown=tmp_path / "LEADERBOARD.md",
+        progress=False,
+        state_dir=tmp_path / "state",
+    )
+    full = leaderboard.run(**kwargs)
+    store = tmp_path / "state" / "episodes.jsonl"
+    lines = store.read_bytes().splitlines(keepends=True)
+    store.write_bytes(lines[0] + lines[1][: len(lines[1]) // 2])  # killed while writing the second record
+    again = leaderboard.run(**kwargs)
+    assert [r["key"] for r in again] == [r["key"] for r in full]
+    stored = store.read_text().splitlines()
+    assert len(stored) == 2 and all(json.loads(line) for line in stored)
