@@ -316,7 +316,7 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
         self._x = self.trim_point.x.copy()
         self._t = 0.0
         self._step_count = 0
-        self._history: dict[str, list[Any]] = {}
+        self._chart: Any = None
 
     # ------------------------------------------------------------------ configuration
 
@@ -447,7 +447,9 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
         obs = self._observation()
         self._last_obs = obs
         if self.render_mode is not None:
-            self._history = {k: [] for k in ("t", "x", "ref", "u")}
+            from hv_envs.rendering import StripChart
+
+            self._chart = StripChart(self.vehicle, self.trim_point, ep)
             self._record()
         return obs, self._info(terms, None)
 
@@ -628,20 +630,14 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
         }
 
     def _record(self) -> None:
-        h = self._history
-        h["t"].append(self._t)
-        h["x"].append(self._x.copy())
-        h["ref"].append(self._prefilter.reference)
-        h["u"].append(self._u_applied.copy())
+        self._chart.append(self._t, self._x, self._measured, self._prefilter.reference, self._u_applied)
 
     def render(self) -> np.ndarray | None:
         """Strip chart of h and V against the reference, the inputs and the fault onsets."""
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' to gym.make")
             return None
-        from hv_envs.rendering import strip_chart
-
-        return strip_chart(self)
+        return self._chart.frame()
 
     def config(self) -> dict[str, Any]:
         """The resolved configuration of this env, as plain data (for logs and results)."""

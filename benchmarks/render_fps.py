@@ -1,0 +1,47 @@
+"""Frames per second of ``render_mode="rgb_array"`` (the strip chart), rendering after every step.
+
+Only ``render()`` is timed (not ``step``). The episode flies the LQR baseline on a sensor-bias
+scenario, so the chart shows a measured signal apart from the true one and a fault onset.
+
+    python benchmarks/render_fps.py [--frames N] [--env ID] [--scenario NAME] [--save frame.png]
+"""
+
+import argparse
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import hv_envs  # noqa: F401
+from train.policies import build_policy
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=300, help="frames to render (one per step)")
+    parser.add_argument("--env", default="HypersonicSensorFault-v0", help="env id")
+    parser.add_argument("--scenario", default="sensor_bias_h_medium", help="scenario")
+    parser.add_argument("--save", default=None, help="write the last frame to this PNG")
+    args = parser.parse_args()
+    env = gym.make(args.env, scenario=args.scenario, observation="full", render_mode="rgb_array")
+    policy = build_policy("lqr_integral", env)
+    obs, _ = env.reset(seed=0)
+    rendered = 0.0
+    frame = None
+    for _ in range(args.frames):
+        obs, _, terminated, truncated, _ = env.step(policy.predict(obs)[0])
+        start = time.perf_counter()
+        frame = env.render()
+        rendered += time.perf_counter() - start
+        if terminated or truncated:
+            obs, _ = env.reset()
+    print(f"{args.env} {args.scenario}: {args.frames} frames of shape {frame.shape} {frame.dtype}, "
+          f"{args.frames / rendered:.1f} frames/s (render only)")
+    if args.save:
+        import matplotlib.pyplot as plt
+
+        plt.imsave(args.save, np.asarray(frame))
+
+
+if __name__ == "__main__":
+    main()
