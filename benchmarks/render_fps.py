@@ -35,8 +35,10 @@ def main() -> None:
         rendered += time.perf_counter() - start
         if terminated or truncated:
             obs, _ = env.reset()
-    print(f"{args.env} {args.scenario}: {args.frames} frames of shape {frame.shape} {frame.dtype}, "
-          f"{args.frames / rendered:.1f} frames/s (render only)")
+    print(
+        f"{args.env} {args.scenario}: {args.frames} frames of shape {frame.shape} {frame.dtype}, "
+        f"{args.frames / rendered:.1f} frames/s (render only)"
+    )
     if args.save:
         import matplotlib.pyplot as plt
 

@@ -79,7 +79,9 @@ def run_episode(
     obs, info = env.reset(seed=seed, options=options)
     trim = base.trim_point.x
     outputs = list(base.vehicle.output_states)
-    rows: dict[str, list[Any]] = {k: [] for k in ("t", "y", "ref", "cmd", "a", "alpha", "qbar", "u")}
+    rows: dict[str, list[Any]] = {k: [] for k in ("t", "y", "y_meas", "ref", "cmd", "a", "alpha", "qbar", "u")}
+    # info["measurement"] holds h, V ("outputs") or every state ("full"), in state order
+    measured_outputs = list(range(len(outputs))) if base.observation_mode == "outputs" else outputs
     start = True
     while True:
         action, _ = policy.predict(obs, episode_start=np.array([start]), deterministic=True)
@@ -89,6 +91,7 @@ def run_episode(
         x = info["state"]
         rows["t"].append(info["time_s"])
         rows["y"].append(x[outputs] - trim[outputs])
+        rows["y_meas"].append(info["measurement"][measured_outputs] - trim[outputs])
         rows["ref"].append(info["reference"])
         rows["cmd"].append(info["command"])
         rows["a"].append(action)
@@ -116,6 +119,7 @@ def run_episode(
         trace = {
             "t": log.t[sl].tolist(),
             "y": log.y[sl].tolist(),
+            "y_measured": np.nan_to_num(np.asarray(rows["y_meas"]), nan=1e9, posinf=1e9, neginf=-1e9)[sl].tolist(),
             "y_ref": log.y_ref[sl].tolist(),
             "u": np.asarray(rows["u"])[sl].tolist(),
             "fault_onsets": log.fault_onsets,

@@ -34,7 +34,10 @@ from hv_envs.models.vehicle import make_vehicle
 from train.evaluate import Job, evaluate
 from train.policies import BUILTIN, PolicySpec, policy_spec, zoo_specs
 
-ROOT = Path(__file__).resolve().parent.parent
+_CHECKOUT = Path(__file__).resolve().parent.parent
+#: Where outputs go by default: the repository root in a source checkout, the working directory
+#: for an installed package (never into site-packages).
+ROOT = _CHECKOUT if (_CHECKOUT / "pyproject.toml").is_file() else Path.cwd()
 
 #: Env id per vehicle and fault target (nominal scenarios use the sensor id).
 ENV_FOR = {
@@ -235,12 +238,94 @@ def write_records(records: list[dict[str, Any]], directory: Path) -> None:
             writer.writerow({**{k: r.get(k) for k in keys}, "env_kwargs": json.dumps(r["env_kwargs"], sort_keys=True)})
 
 
+def _clip_to_view(values: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Keep a diverging curve from squashing the others: clip at 5x the reference's range."""
+    bound = 5 * (np.max(np.abs(reference)) + 1)
+    return np.clip(values, -bound, bound)
+
+
+def _tracking_plot(sel: list[dict[str, Any]], title: str, path: Path) -> None:
+    """True (solid) and measured (dotted, where a sensor fault makes them differ) h and V per policy."""
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+
+    from hv_envs.rendering import FAULT_ONSET_COLOR
+
+    fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True, layout="constrained")
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    handles = [Line2D([], [], color="k", ls="--", lw=1, label="reference")]
+    onsets: set[float] = set()
+    any_measured = any_departed = False
+    for i, r in enumerate(sorted(sel, key=lambda r: r["policy"])):
+        tr, color = r["trace"], colors[i % len(colors)]
+        t, y, ref = np.array(tr["t"]), np.array(tr["y"]), np.array(tr["y_ref"])
+        measured = np.array(tr.get("y_measured", tr["y"]))
+        for j, ax in enumerate(axes):
+            if i == 0:
+                ax.plot(t, ref[:, j], "k--", lw=1)
+            ax.plot(t, _clip_to_view(y[:, j], ref[:, j]), color=color, lw=1.1)
+            if not np.allclose(measured[:, j], y[:, j]):
+                ax.plot(t, _clip_to_view(measured[:, j], ref[:, j]), color=color, lw=0.9, ls=":")
+                any_measured = True
+            if r["departed"]:
+                ax.plot(t[-1], _clip_to_view(y[-1:, j], ref[:, j])[0], "x", color=color, ms=8, mew=2)
+                any_departed = True
+        handles.append(
+            Line2D([], [], color=color, lw=1.1, label=r["policy"] + (" (departed)" if r["departed"] else ""))
+        )
+        onsets.update(tr["fault_onsets"])
+    for onset in sorted(onsets):
+        for ax in axes:
+            ax.axvline(onset, color=FAULT_ONSET_COLOR, ls=":", lw=1.2)
+    if any_measured:
+        handles.append(Line2D([], [], color="0.3", ls=":", lw=0.9, label="measured by the sensors (dotted)"))
+    if any_departed:
+        handles.append(Line2D([], [], color="0.3", ls="", marker="x", mew=2, label="departure (end of flight)"))
+    if onsets:
+        when = ", ".join(f"{o:g}" for o in sorted(onsets))
+        handles.append(Line2D([], [], color=FAULT_ONSET_COLOR, ls=":", lw=1.2, label=f"fault onset (t = {when} s)"))
+    axes[0].set_ylabel("Δh from trim (ft)")
+    axes[1].set_ylabel("ΔV from trim (ft/s)")
+    axes[1].set_xlabel("time (s)")
+    axes[0].set_title(title)
+    fig.legend(handles=handles, loc="outside right upper", fontsize=7)  # beside the axes, never on the data
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def _severity_plot(records: list[dict[str, Any]], vehicle: str, bases: list[str], path: Path) -> None:
+    """Mean score per severity tier; a departure scores DEPARTURE_SCORE, drawn as a line."""
+    import matplotlib.pyplot as plt
+
+    tiers = ("easy", "medium", "hard")
+    fig, axes = plt.subplots(1, len(bases), figsize=(4 * len(bases) + 2, 3.6), squeeze=False, layout="constrained")
+    for ax, base in zip(axes[0], bases, strict=True):
+        for policy in sorted({r["policy"] for r in records if r["vehicle"] == vehicle}):
+            means = []
+            for tier in tiers:
+                sc = [
+                    r["score"]
+                    for r in records
+                    if r["vehicle"] == vehicle and r["policy"] == policy and r["scenario"] == f"{base}_{tier}"
+                ]
+                means.append(np.mean(sc) if sc else np.nan)
+            ax.plot(tiers, means, marker="o", label=policy)
+        ax.axhline(DEPARTURE_SCORE, color="k", ls="--", lw=0.8, label=f"departure (score {DEPARTURE_SCORE:g})")
+        ax.set_yscale("log")
+        ax.set_title(base, fontsize=9)
+        ax.set_xlabel("fault severity tier")
+        ax.set_ylabel(f"mean score (log; lower is better, {DEPARTURE_SCORE:g} = departure)", fontsize=8)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside right upper", fontsize=7)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
 def write_plots(records: list[dict[str, Any]], suite: Suite, directory: Path) -> list[Path]:
     """Tracking responses (seed = the suite's first) and score against severity tier."""
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     written = []
     first_seed = suite.seeds[0]
@@ -253,60 +338,16 @@ def write_plots(records: list[dict[str, Any]], suite: Suite, directory: Path) ->
             ]
             if not sel:
                 continue
-            fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
-            ref_drawn = False
-            for r in sorted(sel, key=lambda r: r["policy"]):
-                tr = r["trace"]
-                t, y, ref = np.array(tr["t"]), np.array(tr["y"]), np.array(tr["y_ref"])
-                label = r["policy"] + (" (departed)" if r["departed"] else "")
-                for j, ax in enumerate(axes):
-                    if not ref_drawn:
-                        ax.plot(t, ref[:, j], "k--", lw=1, label="reference")
-                    ax.plot(
-                        t,
-                        np.clip(y[:, j], -5 * np.max(np.abs(ref[:, j]) + 1), 5 * np.max(np.abs(ref[:, j]) + 1)),
-                        lw=1,
-                        label=label,
-                    )
-                ref_drawn = True
-                for onset in tr["fault_onsets"]:
-                    for ax in axes:
-                        ax.axvline(onset, color="r", ls=":", lw=0.8)
-            axes[0].set_ylabel("dh (ft)")
-            axes[1].set_ylabel("dV (ft/s)")
-            axes[1].set_xlabel("t (s)")
-            axes[0].set_title(f"{vehicle}: {scenario} (seed {first_seed})")
-            axes[0].legend(fontsize=6, loc="best")
-            fig.tight_layout()
             path = directory / f"tracking_{vehicle}_{scenario}.png"
-            fig.savefig(path, dpi=80)
-            plt.close(fig)
+            _tracking_plot(sel, f"{vehicle}: {scenario} (seed {first_seed})", path)
             written.append(path)
         tiers = ("easy", "medium", "hard")
         bases = sorted({SCENARIOS[s].name.rsplit("_", 1)[0] for s in scenarios if SCENARIOS[s].severity})
         bases = [b for b in bases if all(f"{b}_{t}" in scenarios for t in tiers)]
         if not bases:
             continue
-        fig, axes = plt.subplots(1, len(bases), figsize=(5 * len(bases), 3.5), squeeze=False)
-        for ax, base in zip(axes[0], bases, strict=True):
-            for policy in sorted({r["policy"] for r in records if r["vehicle"] == vehicle}):
-                means = []
-                for tier in tiers:
-                    sc = [
-                        r["score"]
-                        for r in records
-                        if r["vehicle"] == vehicle and r["policy"] == policy and r["scenario"] == f"{base}_{tier}"
-                    ]
-                    means.append(np.mean(sc) if sc else np.nan)
-                ax.plot(tiers, means, marker="o", label=policy)
-            ax.set_yscale("log")
-            ax.set_title(base)
-            ax.set_ylabel("score (log)")
-        axes[0][0].legend(fontsize=6)
-        fig.tight_layout()
         path = directory / f"severity_{vehicle}.png"
-        fig.savefig(path, dpi=80)
-        plt.close(fig)
+        _severity_plot(records, vehicle, bases, path)
         written.append(path)
     return written
 

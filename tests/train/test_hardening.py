@@ -3,6 +3,7 @@
 import contextlib
 import io
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -377,3 +378,63 @@ def test_a_resumed_leaderboard_refies_only_the_torn_episode(tmp_path):
     assert [r["key"] for r in again] == [r["key"] for r in full]
     stored = store.read_text().splitlines()
     assert len(stored) == 2 and all(json.loads(line) for line in stored)
+
+
+# ------------------------------------------------------------------ plots (train.leaderboard.write_plots)
+
+
+def _fake_record(policy, scenario, departed, bias):
+    t = np.arange(0.0, 30.0, 0.5)
+    ref = np.stack([np.minimum(t, 20.0) * 10, np.minimum(t, 20.0)], axis=1)
+    y = ref * 0.9
+    measured = y + np.where(t[:, None] >= 10.0, bias, 0.0)
+    trace = {"t": t.tolist(), "y": y.tolist(), "y_ref": ref.tolist(), "y_measured": measured.tolist()}
+    return {
+        "policy": policy,
+        "vehicle": "crm_rigid",
+        "scenario": scenario,
+        "seed": 0,
+        "departed": departed,
+        "score": 10.0 if departed else 0.2,
+        "trace": {**trace, "fault_onsets": [10.0]},
+    }
+
+
+def test_plots_show_measured_beside_true_fault_onset_departures_and_label_every_axis(tmp_path, monkeypatch):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    from hv_envs.rendering import FAULT_ONSET_COLOR
+    from train.leaderboard import Suite, write_plots
+
+    saved = {}
+    original = Figure.savefig
+    monkeypatch.setattr(
+        Figure, "savefig", lambda fig, path, **kw: (saved.update({Path(path).name: fig}), original(fig, path, **kw))
+    )
+    tiers = ("sensor_bias_h_easy", "sensor_bias_h_medium", "sensor_bias_h_hard")
+    records = [_fake_record("steady", s, False, 50.0) for s in tiers] + [
+        _fake_record("crasher", s, True, 50.0) for s in tiers
+    ]
+    suite = Suite("test", (0,), {"crm_rigid": tiers})
+    written = write_plots(records, suite, tmp_path)
+    assert {p.name for p in written} == {f"tracking_crm_rigid_{s}.png" for s in tiers} | {"severity_crm_rigid.png"}
+    tracking = saved["tracking_crm_rigid_sensor_bias_h_medium.png"]
+    (legend,) = tracking.legends
+    texts = [t.get_text() for t in legend.get_texts()]
+    assert "measured by the sensors (dotted)" in texts and "fault onset (t = 10 s)" in texts
+    assert "departure (end of flight)" in texts and "crasher (departed)" in texts
+    onset_colors = {line.get_color() for ax in tracking.axes for line in ax.get_lines() if line.get_linestyle() == ":"}
+    assert FAULT_ONSET_COLOR in onset_colors
+    policy_colors = {line.get_color() for ax in tracking.axes for line in ax.get_lines() if line.get_linestyle() == "-"}
+    assert FAULT_ONSET_COLOR not in policy_colors
+    severity = saved["severity_crm_rigid.png"]
+    for fig in (tracking, severity):
+        for ax in fig.axes:
+            assert ax.get_ylabel(), "every axis has a y label"
+        assert not any(ax.get_legend() for ax in fig.axes)  # the legend is the figure's, beside the axes
+    assert all(ax.get_xlabel() == "fault severity tier" for ax in severity.axes)
+    assert "10 = departure" in severity.axes[0].get_ylabel()
+    assert tracking.axes[-1].get_xlabel() == "time (s)"
