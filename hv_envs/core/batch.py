@@ -93,7 +93,6 @@ class BatchCore:
         self.num_rows = n = num_rows
         self._parallel = parallel
         vehicle, trim = config.vehicle, config.trim_point
-        ns = vehicle.n_states
         self._x_trim = np.ascontiguousarray(trim.x, dtype=float)
         self._u_trim = np.ascontiguousarray(trim.u, dtype=float)
         self._packed = vehicle.params.packed
@@ -118,7 +117,6 @@ class BatchCore:
         self._sched_lv = np.zeros((n, 1, 2))
         self._pf = np.zeros((n, 6))
         self._dist = np.zeros((n, 6))
-        self._scratch = np.empty((n, 5, ns))
         self.plans: list[EpisodePlan | None] = [None] * n
         self._plan_cache: dict[Scenario, EpisodePlan] = {}
         measured = config.layout.measured_states
@@ -218,7 +216,7 @@ class BatchCore:
         kernel(
             self.live, self.actions, self.x, self.ints, self.floats, self.measured, self.obs, self.reward, self.terms,
             self._fi, self._ff, self.keys, self._sched_t, self._sched_lv, self._pf, self._dist, self._ci, self._cf,
-            self._packed, self._lin_a, self._lin_b, self._x_trim, self._u_trim, self._inv_scales, self._scratch,
+            self._packed, self._lin_a, self._lin_b, self._x_trim, self._u_trim, self._inv_scales,
         )  # fmt: skip
 
     @property

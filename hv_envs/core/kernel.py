@@ -16,6 +16,8 @@ from __future__ import annotations
 import math
 from enum import IntEnum
 
+import numpy as np
+
 from hv_envs.core.config import Departure, RewardTerm
 from hv_envs.core.faults import Target, advance_row, apply_row, draw_row, sensed_gain
 from hv_envs.models.kernels import _disturbance_row, _integrate_row, dynamic_pressure_row, njit, prange
@@ -262,8 +264,9 @@ def _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys,
 
 
 def _step_rows(live, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef, dist,
-               ci, cf, packed, lin_a, lin_b, x_trim, u_trim, inv_scales, scratch):  # fmt: skip
+               ci, cf, packed, lin_a, lin_b, x_trim, u_trim, inv_scales):  # fmt: skip
     """Advance every row with ``live[r]`` by one control period (see the module docstring), in place."""
+    scratch = np.empty((x.shape[0], 5, x.shape[1]))  # local: the compiler knows it aliases nothing
     for r in prange(x.shape[0]):
         if not live[r]:
             continue
