@@ -22,11 +22,23 @@ class LQRIntegralPolicy(ClassicalPolicy):
     (``observation="full"``) and integrates the measured tracking error itself (rectangle
     rule at the env's ``control_dt``). It knows nothing of faults: the reference that every
     fault-tolerant design must beat.
+
+    ``input_gains`` and ``integrated`` make a fault-AWARE variant for the suite's calibration
+    (``train.calibrate``): the design plant's input matrix becomes ``B diag(input_gains)`` (an
+    actuator's known effectiveness; 0 = stuck, the input is then not used) and only the named
+    outputs are integrated (one input cannot hold two integrators).
     """
 
     required_env_kwargs = {"observation": "full"}
 
-    def __init__(self, env: Any, q_int: float = 1.0, name: str = "lqr_integral") -> None:
+    def __init__(
+        self,
+        env: Any,
+        q_int: float = 1.0,
+        name: str = "lqr_integral",
+        input_gains: tuple[float, ...] | None = None,
+        integrated: tuple[str, ...] | None = None,
+    ) -> None:
         super().__init__()
         self.name = name
         base = env.unwrapped
@@ -34,18 +46,21 @@ class LQRIntegralPolicy(ClassicalPolicy):
             raise ValueError(f"LQRIntegralPolicy needs observation='full', got observation={base.observation_mode!r}")
         plant = ScaledPlant.from_env(env)
         n, m = plant.B.shape
-        p = plant.C.shape[0]
-        a_aug = np.block([[plant.A, np.zeros((n, p))], [plant.C, np.zeros((p, p))]])
-        b_aug = np.vstack([plant.B, np.zeros((p, m))])
+        self.states = base.vehicle.state_names
+        outputs = tuple(self.states[i] for i in base.vehicle.output_states)
+        self.outputs = outputs if integrated is None else tuple(integrated)
+        rows = [outputs.index(name) for name in self.outputs]
+        c, p = plant.C[rows], len(rows)
+        b = plant.B if input_gains is None else plant.B * np.asarray(input_gains, dtype=float)
+        a_aug = np.block([[plant.A, np.zeros((n, p))], [c, np.zeros((p, p))]])
+        b_aug = np.vstack([b, np.zeros((p, m))])
         state_weights = np.array([1.0 if i < 5 else 0.0 for i in range(n)])
         q = np.diag(np.concatenate([state_weights, q_int * np.ones(p)]))
         k = lqr_gain(a_aug, b_aug, q, np.eye(m))
         self._kx, self._ki = k[:, :n], k[:, n:]
         self.reader = ObservationReader(env)
-        self.states = base.vehicle.state_names
-        self.outputs = tuple(self.states[i] for i in base.vehicle.output_states)
         self._tx_inv = 1.0 / np.diag(plant.Tx)
-        self._ty_inv = 1.0 / np.diag(plant.Ty)
+        self._ty_inv = 1.0 / np.diag(plant.Ty)[rows]
         self._dt = base.control_dt
         self._p = p
 

@@ -18,12 +18,15 @@ __all__ = [
     "SOFT_ENVELOPE",
     "bootstrap_ci",
     "cvar",
+    "degradation_ratio",
+    "departure_rate",
     "episode_metrics",
     "iae",
     "nmae",
     "recovery_time",
     "rmse",
     "step_response",
+    "stratified_bootstrap_ci",
 ]
 
 #: nMAE charged to a departed episode (1000 % of the commanded change): a departure ranks
@@ -150,10 +153,25 @@ def step_response(
 
 
 def recovery_time(t: np.ndarray, normalized_error: np.ndarray, onset: float, band: float = SETTLING_BAND) -> float:
-    """Time after ``onset`` until the normalized error stays within ``band`` (NaN if never).
+    """Recovery time after a fault onset, s: time after ``onset`` until the error stays within ``band``.
 
-    ``normalized_error`` has shape (N, channels): the true error divided by the commanded
-    change; the largest channel counts.
+    Parameters
+    ----------
+    t : ndarray, shape (N,), s
+        Time at the end of each step.
+    normalized_error : ndarray, shape (N, channels)
+        TRUE tracking error divided by the commanded change (fraction); the largest channel counts.
+    onset : float, s
+        Fault onset (the runtime onset, drawn where the scenario has an onset window).
+    band : float
+        Band as a fraction of the commanded change (default 5 %).
+
+    Returns
+    -------
+    float, s
+        ``t_k - onset`` for the first step ``k`` after which every later step is inside the band
+        (0 if the error never leaves it after onset); NaN if it is outside at the end (never
+        recovers) or the episode ends before the onset.
     """
     after = t >= onset
     if not after.any():
@@ -220,8 +238,57 @@ def bootstrap_ci(
     return float(np.quantile(means, alpha)), float(np.quantile(means, 1 - alpha))
 
 
+def stratified_bootstrap_ci(
+    groups: list[np.ndarray], level: float = 0.95, n_resamples: int = 2000, seed: int = 0
+) -> tuple[float, float]:
+    """Percentile bootstrap CI of the mean over groups of the group means (fixed seed: reproducible).
+
+    Each group (one scenario's independent episodes) is resampled within itself; a group of one
+    episode (a deterministic scenario, flown once because its replicates are identical) is held
+    fixed, so identical replicates never pass for independent samples. The statistic is the mean
+    of the group means: every scenario weighs the same whatever its number of episodes.
+    """
+    groups = [np.asarray(g, dtype=float) for g in groups if len(g)]
+    if not groups:
+        return float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    means = np.zeros(n_resamples)
+    for g in groups:
+        if len(g) == 1:
+            means += g[0]
+        else:
+            means += rng.choice(g, size=(n_resamples, len(g)), replace=True).mean(axis=1)
+    means /= len(groups)
+    alpha = (1 - level) / 2
+    return float(np.quantile(means, alpha)), float(np.quantile(means, 1 - alpha))
+
+
+def degradation_ratio(fault_scores: np.ndarray, nominal_scores: np.ndarray) -> float:
+    """Degradation ratio (dimensionless): mean score under the fault / the same policy's mean nominal score.
+
+    1 = the fault costs nothing, 2 = twice the tracking error; a departure counts
+    :data:`DEPARTURE_SCORE` in the fault scores like everywhere else. NaN if either set is empty
+    or the nominal mean is not positive (a perfect nominal score leaves no ratio).
+    """
+    fault_scores, nominal_scores = np.asarray(fault_scores, float), np.asarray(nominal_scores, float)
+    if len(fault_scores) == 0 or len(nominal_scores) == 0:
+        return float("nan")
+    nominal = float(np.mean(nominal_scores))
+    return float(np.mean(fault_scores)) / nominal if nominal > 0 else float("nan")
+
+
+def departure_rate(departed: np.ndarray) -> float:
+    """Departure rate (fraction of episodes, 0 to 1) that left the envelope; NaN without episodes."""
+    departed = np.asarray(departed, dtype=bool)
+    return float(np.mean(departed)) if len(departed) else float("nan")
+
+
 def cvar(values: np.ndarray, fraction: float = 0.2) -> float:
-    """Conditional value at risk: mean of the worst ``fraction`` of the values (at least one)."""
+    """Worst case over the draws: conditional value at risk, the mean of the worst ``fraction`` of the values.
+
+    In the units of ``values`` (scores: fractions of the commanded change); at least one value
+    is taken, so ``cvar(x, 0)`` is the single worst episode. Higher is worse.
+    """
     values = np.sort(np.asarray(values, dtype=float))[::-1]
     k = max(1, int(np.ceil(fraction * len(values))))
     return float(np.mean(values[:k]))

@@ -10,6 +10,7 @@ interrupted and resumed.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import hashlib
 import json
 import os
 import subprocess
@@ -33,6 +34,13 @@ __all__ = ["Job", "evaluate", "git_revision", "run_episode", "run_job"]
 EXECUTORS = ("local", "ray", "serial")
 
 
+@cache
+def _policy_content(policy: str) -> str:
+    from train.policies import policy_content_hash
+
+    return policy_content_hash(policy)
+
+
 @dataclass(frozen=True)
 class Job:
     """One episode to run: which policy, where, under which scenario, with which seed."""
@@ -44,9 +52,27 @@ class Job:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
 
     @property
+    def identity(self) -> dict[str, Any]:
+        """What the episode depends on: the policy's CONTENT, the env configuration, the seed, the package version.
+
+        The policy enters by :func:`train.policies.policy_content_hash` (weights file, or factory
+        source, design parameters and the project code it imports), never by its name alone; the
+        scenario by its full definition, so a redefined scenario of the same name is a new episode.
+        """
+        return {
+            "policy_content": _policy_content(self.policy),
+            "env_id": self.env_id,
+            "env_kwargs": self.env_kwargs,
+            "scenario": get_scenario(self.scenario).to_dict(),
+            "seed": self.seed,
+            "package_version": hv_envs.__version__,
+        }
+
+    @property
     def key(self) -> str:
-        """Identity of the job in a results file."""
-        return json.dumps([self.policy, self.env_id, self.scenario, self.seed, self.env_kwargs], sort_keys=True)
+        """Identity of the job in a results file: a digest of :attr:`identity` (the same content, the same key)."""
+        text = json.dumps(self.identity, sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
 def _git(*args: str) -> str:

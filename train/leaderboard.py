@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import json
 import math
 import time
@@ -29,10 +30,10 @@ import numpy as np
 
 import hv_envs
 from hv_envs.faults import SCENARIOS
-from hv_envs.metrics import DEPARTURE_SCORE, bootstrap_ci, cvar
+from hv_envs.metrics import DEPARTURE_SCORE, cvar, degradation_ratio, departure_rate, stratified_bootstrap_ci
 from hv_envs.models.vehicle import make_vehicle
 from train.evaluate import Job, evaluate
-from train.policies import BUILTIN, PolicySpec, policy_spec, zoo_specs
+from train.policies import BUILTIN, TRACKS, PolicySpec, policy_spec, zoo_specs
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -44,28 +45,50 @@ ENV_FOR = {
     ("crm_flexible", "actuator"): "FlexibleHypersonicActuatorFault-v0",
 }
 
-_HELD_OUT = [
-    "sensor_bias_h_easy",
+#: Version of the scenario suite, recorded in every record and in LEADERBOARD.md. 1: fixed-size
+#: held-out faults (seeds replayed one episode); 2: held-out faults calibrated by effect on
+#: lqr_integral, with sizes, onsets and commands drawn per seed, information tracks.
+SUITE_VERSION = 2
+
+#: Held-out scenarios of the default suite: the medium tier of every tiered kind, every single-tier
+#: kind, and the three tiers of the actuator loss for the severity plot (the full suite flies all).
+_DEFAULT_HELD_OUT = (
     "sensor_bias_h_medium",
-    "sensor_bias_h_hard",
     "sensor_drift_V_medium",
+    "sensor_noise_h_medium",
+    "sensor_noise_V_medium",
+    "sensor_noise_alpha_q_medium",
+    "actuator_gain_easy",
+    "actuator_gain_medium",
+    "actuator_gain_hard",
+    "actuator_limit_Phi_medium",
+    "combined_medium",
+    "actuator_rate_Phi",
+    "actuator_stuck_elevator",
+    "actuator_stuck_offset_elevator",
+    "actuator_limit_elevator",
+    "actuator_rate_elevator",
     "sensor_frozen_h",
-    "actuator_stuck_elevator_medium",
-    "actuator_limit_elevator_easy",
-    "actuator_limit_elevator_medium",
-    "actuator_limit_elevator_hard",
-    "midflight_elevator_loss",
-    "combined",
-]
+    "midflight_actuator_loss",
+)
+_LEADERBOARD_SCENARIOS = tuple(sorted(n for n, s in SCENARIOS.items() if s.family != "validation"))
 
 
 @dataclass(frozen=True)
 class Suite:
-    """Scenarios per vehicle and the evaluation seeds."""
+    """Scenarios per vehicle and the evaluation seeds.
+
+    A deterministic scenario (:attr:`hv_envs.faults.Scenario.random` false: nothing drawn per
+    episode) is flown on the first seed only; the others replay it bit for bit.
+    """
 
     name: str
     seeds: tuple[int, ...]
     scenarios: dict[str, tuple[str, ...]]
+
+    def seeds_for(self, scenario: str) -> tuple[int, ...]:
+        """Seeds flown on ``scenario``: all of them, or the first for a deterministic scenario."""
+        return self.seeds if SCENARIOS[scenario].random else self.seeds[:1]
 
 
 SUITES = {
@@ -79,16 +102,14 @@ SUITES = {
                 "seed000_sensor_gain_calm",
                 "seed001_sensor_gain",
                 "seed001_actuator_gain",
-                *_HELD_OUT,
+                *_DEFAULT_HELD_OUT,
             ),
             # seed 000 is a rigid-vehicle paper; its 500 s scenarios are left to --suite full here
-            "crm_flexible": ("nominal", "seed001_sensor_gain", "seed001_actuator_gain", *_HELD_OUT),
+            "crm_flexible": ("nominal", "seed001_sensor_gain", "seed001_actuator_gain", *_DEFAULT_HELD_OUT),
         },
     ),
     "full": Suite(
-        "full",
-        tuple(range(10)),
-        {"crm_rigid": tuple(sorted(SCENARIOS)), "crm_flexible": tuple(sorted(SCENARIOS))},
+        "full", tuple(range(10)), {"crm_rigid": _LEADERBOARD_SCENARIOS, "crm_flexible": _LEADERBOARD_SCENARIOS}
     ),
     "smoke": Suite("smoke", (0,), {"crm_rigid": ("nominal", "sensor_bias_h_medium")}),
 }
@@ -99,8 +120,21 @@ def _target(scenario: str) -> str:
     return "actuator" if faults and all(f.target == "actuator" for f in faults) else "sensor"
 
 
+def observable(scenario: str, track: str, vehicle: str) -> bool:
+    """Whether a policy of ``track`` can see the scenario's faults at all.
+
+    The ``outputs`` track measures h and V only: a scenario whose every fault corrupts another
+    sensor (alpha, q) changes nothing it observes, so it is not flown there.
+    """
+    faults = SCENARIOS[scenario].faults
+    if track != "outputs" or not faults:
+        return True
+    outputs = {make_vehicle(vehicle).state_names[i] for i in make_vehicle(vehicle).output_states}
+    return any(f.target == "actuator" or f.channel in outputs | {"all"} for f in faults)
+
+
 def build_jobs(suite: Suite, policies: list[str]) -> list[Job]:
-    """Every (policy, env, scenario, seed) of the suite that the policy can fly."""
+    """Every (policy, env, scenario, seed) of the suite that the policy can fly and observe."""
     jobs = []
     for name in policies:
         spec = policy_spec(name)
@@ -108,11 +142,15 @@ def build_jobs(suite: Suite, policies: list[str]) -> list[Job]:
             if vehicle not in spec.vehicles:
                 continue
             for scenario in scenarios:
+                if not observable(scenario, spec.track, vehicle):
+                    continue
                 env_id = ENV_FOR[(vehicle, _target(scenario))]
                 if spec.env_ids is not None and env_id not in spec.env_ids:
                     # a zoo agent flies every scenario of its vehicle, on the id it was trained on
                     env_id = spec.env_ids[0]
-                jobs.extend(Job(name, env_id, scenario, seed, dict(spec.env_kwargs)) for seed in suite.seeds)
+                jobs.extend(
+                    Job(name, env_id, scenario, seed, dict(spec.env_kwargs)) for seed in suite.seeds_for(scenario)
+                )
     return jobs
 
 
@@ -129,23 +167,42 @@ def _fmt(x: float, digits: int = 3) -> str:
 
 
 def summarize(records: list[dict[str, Any]]) -> dict[tuple[str, str], dict[str, Any]]:
-    """Aggregate per (vehicle, policy): mean score with bootstrap CI, CVaR, departure rate, families."""
+    """Aggregate per (vehicle, policy).
+
+    ``score``: mean over the scenarios of each scenario's mean score (every scenario weighs the
+    same); ``ci``: its stratified bootstrap CI (:func:`hv_envs.metrics.stratified_bootstrap_ci`:
+    a deterministic scenario's single episode is held fixed); ``episodes``: the number of
+    independent episodes behind it (deterministic scenarios are flown once); ``cvar``: mean of
+    the worst 20 % of episodes; ``departure_rate``; ``degradation``: held-out score over the
+    same policy's nominal score; ``recovery_s``: mean recovery time (s) over the held-out episodes
+    with a mid-flight onset that recovered, ``recovered``: the fraction that did.
+    """
     groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for r in records:
         groups[(r["vehicle"], r["policy"])].append(r)
     out = {}
     for key, rows in groups.items():
-        scores = np.array([r["score"] for r in rows])
+        by_scenario: dict[str, list[float]] = defaultdict(list)
+        for r in rows:
+            by_scenario[r["scenario"]].append(r["score"])
         families = {}
         for family in ("nominal", "design", "held_out"):
-            fam = [r["score"] for r in rows if r["family"] == family]
+            fam = [float(np.mean(v)) for sc, v in by_scenario.items() if SCENARIOS[sc].family == family]
             families[family] = float(np.mean(fam)) if fam else float("nan")
+        midflight = [r["recovery_time_s"] for r in rows if r["family"] == "held_out" and _midflight(r)]
+        recovered = [t for t in midflight if not math.isnan(t)]
         out[key] = {
             "episodes": len(rows),
-            "score": float(np.mean(scores)),
-            "ci": bootstrap_ci(scores),
-            "cvar": cvar(scores),
-            "departure_rate": float(np.mean([r["departed"] for r in rows])),
+            "score": float(np.mean([np.mean(v) for v in by_scenario.values()])),
+            "ci": stratified_bootstrap_ci(list(by_scenario.values())),
+            "cvar": cvar(np.array([r["score"] for r in rows])),
+            "departure_rate": departure_rate(np.array([r["departed"] for r in rows])),
+            "degradation": degradation_ratio(
+                [r["score"] for r in rows if r["family"] == "held_out"],
+                [r["score"] for r in rows if r["family"] == "nominal"],
+            ),
+            "recovery_s": float(np.mean(recovered)) if recovered else float("nan"),
+            "recovered": len(recovered) / len(midflight) if midflight else float("nan"),
             "effort": float(np.mean([r["effort"] for r in rows])),
             "saturation": float(np.mean([r["saturation_fraction"] for r in rows])),
             **families,
@@ -153,65 +210,100 @@ def summarize(records: list[dict[str, Any]]) -> dict[tuple[str, str], dict[str, 
     return out
 
 
+def _midflight(record: dict[str, Any]) -> bool:
+    """Whether the episode's scenario has a fault that starts after t = 0 (fixed or drawn onset)."""
+    return any(f.onset_s > 0 or f.onset_range_s is not None for f in SCENARIOS[record["scenario"]].faults)
+
+
+def _track_table(rows: list[tuple[str, dict[str, Any]]]) -> list[str]:
+    lines = [
+        "| rank | policy | score [95 % CI] (independent episodes) | CVaR 20 % | departures | degradation | "
+        "recovery s (recovered) | nominal | design faults | held-out faults | effort | saturation |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for rank, (policy, s) in enumerate(rows, 1):
+        lines.append(
+            f"| {rank} | `{policy}` | {_fmt(s['score'])} [{_fmt(s['ci'][0])}, {_fmt(s['ci'][1])}] ({s['episodes']}) | "
+            f"{_fmt(s['cvar'])} | {s['departure_rate']:.0%} | {_fmt(s['degradation'], 2)}x | "
+            f"{_fmt(s['recovery_s'], 1)} ({_fmt_fraction(s['recovered'])}) | {_fmt(s['nominal'])} | "
+            f"{_fmt(s['design'])} | {_fmt(s['held_out'])} | {_fmt(s['effort'])} | {_fmt(s['saturation'], 2)} |"
+        )
+    return lines
+
+
+def _fmt_fraction(x: float) -> str:
+    return "–" if math.isnan(x) else f"{x:.0%}"
+
+
 def write_markdown(records: list[dict[str, Any]], suite: Suite, path: Path, specs: dict[str, PolicySpec]) -> None:
-    """LEADERBOARD.md: one ranked table per vehicle, then score per scenario."""
+    """LEADERBOARD.md: per vehicle, one ranked table per information track, then score per scenario."""
     summary = summarize(records)
     lines = [
         "# hv-ftc-bench leaderboard",
         "",
-        f"Suite `{suite.name}`: seeds {list(suite.seeds)}; hv-ftc-bench {hv_envs.__version__}. Regenerate with "
-        f"`make leaderboard` (`python -m train.leaderboard --suite {suite.name}`).",
+        f"Suite `{suite.name}` version {SUITE_VERSION}: seeds {list(suite.seeds)}; hv-ftc-bench "
+        f"{hv_envs.__version__}. Regenerate with `make leaderboard` (`python -m train.leaderboard --suite "
+        f"{suite.name}`).",
         "",
-        "Score = mean over the episodes of (nMAE_h + nMAE_V) / 2, the mean absolute TRUE tracking error over "
-        "the commanded change; a departure counts as "
-        f"{DEPARTURE_SCORE:g} (1000 %), below any flown episode. Lower is better. 95 % CI: percentile bootstrap "
-        "of the mean; CVaR: mean of the worst 20 % of episodes. Integrators of every policy work on measured "
-        'errors (the env\'s default `integral="measured"`), so a sensor gain f on an output makes integral '
-        "action settle the true output at command / f.",
+        "Score = mean over the scenarios of the mean over their episodes of (nMAE_h + nMAE_V) / 2, the mean "
+        "absolute TRUE tracking error over the commanded change; a departure counts as "
+        f"{DEPARTURE_SCORE:g} (1000 %), below any flown episode. Lower is better. 95 % CI: stratified "
+        "percentile bootstrap over each scenario's independent episodes (a deterministic scenario, marked "
+        "below, is flown once: its seeds would replay it bit for bit); the number of independent episodes "
+        "behind each CI is in brackets. CVaR: mean of the worst 20 % of episodes (the worst case over the "
+        "draws). Degradation: held-out score / the same policy's nominal score. Recovery: time after a "
+        "mid-flight onset until the true error stays within 5 % of the commanded change (mean over the "
+        "episodes that recovered; the fraction that did in brackets). Held-out scenarios draw the fault size "
+        "in the tier's band, the onset in a window and the command's size and sign per seed. Integrators of "
+        'every policy work on measured errors (the env\'s default `integral="measured"`).',
+        "",
+        "Information tracks are ranked separately, so that no policy is ranked against one that sees more: "
+        + "; ".join(f"**{t}**: {text}" for t, text in TRACKS.items())
+        + ". Scenarios whose faults only corrupt sensors a track does not read are not flown in that track.",
         "",
     ]
     for vehicle in suite.scenarios:
-        rows = sorted((v for v in summary.items() if v[0][0] == vehicle), key=lambda kv: kv[1]["score"])
-        if not rows:
+        vehicle_rows = {p: v for (veh, p), v in summary.items() if veh == vehicle}
+        if not vehicle_rows:
             continue
-        lines += [
-            f"## {make_vehicle(vehicle).label}",
-            "",
-            "| rank | policy | score [95 % CI] | CVaR 20 % | departures | nominal | design faults | held-out faults "
-            "| effort | saturation |",
-            "|---|---|---|---|---|---|---|---|---|---|",
-        ]
-        for rank, ((_, policy), s) in enumerate(rows, 1):
-            lines.append(
-                f"| {rank} | `{policy}` | {_fmt(s['score'])} [{_fmt(s['ci'][0])}, {_fmt(s['ci'][1])}] | "
-                f"{_fmt(s['cvar'])} | {s['departure_rate']:.0%} of {s['episodes']} | {_fmt(s['nominal'])} | "
-                f"{_fmt(s['design'])} | {_fmt(s['held_out'])} | {_fmt(s['effort'])} | {_fmt(s['saturation'], 2)} |"
+        lines += [f"## {make_vehicle(vehicle).label}", ""]
+        for track in TRACKS:
+            rows = sorted(
+                ((p, v) for p, v in vehicle_rows.items() if specs[p].track == track), key=lambda kv: kv[1]["score"]
             )
-        lines += ["", "Score per scenario (departed episodes / episodes in brackets when any):", ""]
-        policies = [p for (_, p), _ in rows]
-        lines.append("| scenario | " + " | ".join(f"`{p}`" for p in policies) + " |")
-        lines.append("|---|" + "---|" * len(policies))
+            if rows:
+                lines += [f"### Track `{track}`: {TRACKS[track]}", "", *_track_table(rows), ""]
+        policies = sorted(vehicle_rows, key=lambda p: (list(TRACKS).index(specs[p].track), vehicle_rows[p]["score"]))
+        lines += [
+            "Score per scenario (departed episodes / episodes in brackets when any; `–`: not flown in this track):",
+            "",
+            "| scenario | tier | episodes | " + " | ".join(f"`{p}` ({specs[p].track})" for p in policies) + " |",
+            "|---|---|---|" + "---|" * len(policies),
+        ]
         for scenario in suite.scenarios[vehicle]:
+            sc = SCENARIOS[scenario]
             cells = []
             for p in policies:
                 sel = [r for r in records if r["vehicle"] == vehicle and r["policy"] == p and r["scenario"] == scenario]
                 if not sel:
-                    cells.append("")
+                    cells.append("–")
                     continue
                 dep = sum(r["departed"] for r in sel)
                 flown = [r["score"] for r in sel if not r["departed"]]
                 text = _fmt(float(np.mean(flown))) if flown else "departed"
                 cells.append(text + (f" ({dep}/{len(sel)})" if dep and flown else ""))
-            lines.append(f"| {scenario} | " + " | ".join(cells) + " |")
+            episodes = "1 (deterministic)" if not sc.random else str(len(suite.seeds_for(scenario)))
+            lines.append(f"| {scenario} | {sc.severity or ''} | {episodes} | " + " | ".join(cells) + " |")
         lines.append("")
     lines += ["## Policies", ""]
     for name in sorted({r["policy"] for r in records}):
-        lines.append(f"- `{name}`: {specs[name].description}")
+        lines.append(f"- `{name}` (track `{specs[name].track}`): {specs[name].description}")
     lines += [
         "",
         "Plots: `results/leaderboard/tracking_*.png` (first seed, true h and V against the reference, fault "
         "onsets dotted) and `results/leaderboard/severity_*.png` (score against the severity tier); per-episode "
-        "records with package version, env ids, seeds and git revision: `results/leaderboard/episodes.{csv,json}`.",
+        "records with package version, suite version, env ids, seeds and git revision: "
+        "`results/leaderboard/episodes.{csv,json}`.",
         "",
     ]
     path.write_text("\n".join(lines))
@@ -342,8 +434,13 @@ def run(
     """Run (or resume) a suite and write every output; return the records.
 
     Outputs go to ``LEADERBOARD.md`` and ``results/leaderboard/`` for the default suite, and
-    to ``LEADERBOARD_<suite>.md`` and ``results/leaderboard_<suite>/`` otherwise. The
-    incremental store is ``runs/leaderboard/<suite>/episodes.jsonl`` (or ``state_dir``).
+    to ``LEADERBOARD_<suite>.md`` and ``results/leaderboard_<suite>/`` otherwise. A run on a
+    subset of the policies (``--policy X``) writes its own table and records under
+    ``results/leaderboard[_<suite>]/partial/<policies>/`` and never touches the committed
+    LEADERBOARD.md (unless ``out_dir`` / ``markdown`` say otherwise). The incremental store is
+    ``runs/leaderboard/<suite>/episodes.jsonl`` (or ``state_dir``); its records are keyed by the
+    policy's content and the env configuration (:attr:`train.evaluate.Job.key`), so a changed
+    policy re-flies and an unchanged one reuses its episodes (the count is printed).
     ``max_jobs`` stops after that many new episodes (used to test interruption).
     """
     if suite_name not in SUITES:
@@ -359,6 +456,8 @@ def run(
         store.unlink()
     done = _load_done(store)
     todo = [j for j in jobs if j.key not in done]
+    if progress:
+        print(f"leaderboard[{suite_name}]: {len(jobs) - len(todo)} of {len(jobs)} episodes reused from {store}")
     if max_jobs is not None:
         todo = todo[:max_jobs]
     bar = None
@@ -384,17 +483,33 @@ def run(
         evaluate(todo, executor=executor, workers=workers, trace_every=10, on_record=on_record)
     if bar is not None:
         bar.close()
-    keys = {j.key for j in jobs}
-    records = sorted((r for k, r in done.items() if k in keys), key=lambda r: r["key"])
+    # a record is the episode of its content; the job names the policy it is shown under
+    found = [j for j in jobs if j.key in done]
+    records = sorted(
+        ({**done[j.key], "policy": j.policy, "suite": suite_name, "suite_version": SUITE_VERSION} for j in found),
+        key=lambda r: (r["key"], r["policy"]),
+    )
     if len(records) < len(jobs):
         return records  # interrupted on purpose (max_jobs): outputs are written by the run that completes
     suffix = "" if suite_name == "default" else f"_{suite_name}"
-    out_dir = out_dir or ROOT / "results" / f"leaderboard{suffix}"
+    default_out = ROOT / "results" / f"leaderboard{suffix}"
+    default_markdown = ROOT / f"LEADERBOARD{suffix}.md"
+    if set(policies) != set(default_policies()):
+        default_out = default_out / "partial" / _slug(policies)
+        default_markdown = default_out / "LEADERBOARD.md"
+    out_dir = out_dir or default_out
     out_dir.mkdir(parents=True, exist_ok=True)
     write_records(records, out_dir)
     write_plots(records, suite, out_dir)
-    write_markdown(records, suite, markdown or ROOT / f"LEADERBOARD{suffix}.md", specs)
+    write_markdown(records, suite, markdown or default_markdown, specs)
     return records
+
+
+def _slug(policies: list[str]) -> str:
+    """A directory name for a subset of policies: readable, and unique by a hash of the exact list."""
+    readable = "+".join("".join(c if c.isalnum() or c in "-_" else "-" for c in p) for p in sorted(policies))
+    digest = hashlib.sha256("\n".join(sorted(policies)).encode()).hexdigest()[:8]
+    return f"{readable[:60]}-{digest}"
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -8,12 +8,17 @@ A policy is named by one string:
 * a path ending in ``.zip`` for any stable-baselines3 model (algorithm read from the file).
 
 Each spec says which env kwargs the policy needs (for instance ``observation="full"``) and
-which vehicles it supports, so the suite builds the right env for it.
+which vehicles it supports, so the suite builds the right env for it, and which information
+track it competes in (:data:`TRACKS`), read from what it observes.
 """
 
 from __future__ import annotations
 
+import ast
+import hashlib
 import importlib
+import importlib.util
+import inspect
 import json
 import zipfile
 from dataclasses import dataclass, field
@@ -22,14 +27,39 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["BUILTIN", "ZOO_DIR", "PolicySpec", "ZooAgent", "build_policy", "policy_spec", "zoo_specs"]
+__all__ = [
+    "BUILTIN",
+    "TRACKS",
+    "ZOO_DIR",
+    "PolicySpec",
+    "ZooAgent",
+    "build_policy",
+    "policy_content_hash",
+    "policy_spec",
+    "zoo_specs",
+]
 
 ZOO_DIR = Path(__file__).resolve().parent / "zoo"
+ROOT = ZOO_DIR.parent.parent
+
+#: Information tracks, by what the policy observes: ``outputs`` = the (faulty) measured h and V
+#: only (seed 000's problem); ``full`` = every state through the (faulty) sensors. Each track is
+#: ranked on its own: no policy is ranked against one that sees more.
+TRACKS = {
+    "outputs": "measured h and V only (seed 000's problem)",
+    "full": "every state through the sensors (alpha, theta, q and elastic states too)",
+}
+#: The env's default observation (``HypersonicFaultEnv(observation="outputs")``).
+DEFAULT_OBSERVATION = "outputs"
 
 
 @dataclass(frozen=True)
 class PolicySpec:
-    """How to build a policy and where it can fly."""
+    """How to build a policy, where it can fly, and which information track it competes in.
+
+    ``track`` is what the policy observes, the env's ``observation`` kwarg it is flown with
+    (``"outputs"`` by default); a given ``track`` that contradicts ``env_kwargs`` is a ``ValueError``.
+    """
 
     name: str
     description: str
@@ -37,6 +67,17 @@ class PolicySpec:
     vehicles: tuple[str, ...] = ("crm_rigid", "crm_flexible")
     kind: str = "classical"
     env_ids: tuple[str, ...] | None = None  # restrict to these ids (zoo agents: their training id)
+    track: str | None = None
+
+    def __post_init__(self) -> None:
+        observed = self.env_kwargs.get("observation", DEFAULT_OBSERVATION)
+        if observed not in TRACKS:
+            raise ValueError(f"policy {self.name!r}: observation={observed!r} is not a track; allowed: {list(TRACKS)}")
+        if self.track is not None and self.track != observed:
+            raise ValueError(
+                f"policy {self.name!r}: track={self.track!r} contradicts env_kwargs observation={observed!r}"
+            )
+        object.__setattr__(self, "track", observed)
 
 
 def _observer_ftc(env: Any, f_design: tuple[float, float], feedforward: bool, name: str) -> Any:
@@ -64,6 +105,16 @@ _FACTORIES = {
     "lqr_integral": _lqr,
     "fuzzy_reliable_actuator": lambda env: _fuzzy(env, "actuator", "fuzzy_reliable_actuator"),
     "fuzzy_nominal": lambda env: _fuzzy(env, "nominal", "fuzzy_nominal"),
+}
+
+#: The helper each factory above calls and the module that holds the policy's code (for the content hash).
+_BUILTIN_CODE = {
+    "observer_ftc": (_observer_ftc, "baselines.observer_ftc"),
+    "observer_ftc_ff": (_observer_ftc, "baselines.observer_ftc"),
+    "observer_nominal": (_observer_ftc, "baselines.observer_ftc"),
+    "lqr_integral": (_lqr, "baselines.lqr"),
+    "fuzzy_reliable_actuator": (_fuzzy, "baselines.fuzzy.policy"),
+    "fuzzy_nominal": (_fuzzy, "baselines.fuzzy.policy"),
 }
 
 #: Built-in classical policies.
@@ -207,6 +258,63 @@ def _algo_from_zip(path: Path) -> str:
     if "ActorCriticPolicy" in policy_class:  # PPO's policies live in stable_baselines3.common
         return "ppo"
     raise ValueError(f"cannot tell the algorithm of {path}; pass it in card.json as 'algo'")
+
+
+def _project_sources(module_name: str, seen: set[str] | None = None) -> list[Path]:
+    """Source files of ``module_name`` and of every project module it imports, transitively (sorted)."""
+    seen = set() if seen is None else seen
+    if module_name in seen:
+        return []
+    seen.add(module_name)
+    spec = importlib.util.find_spec(module_name)
+    if spec is None or spec.origin is None or not spec.origin.endswith(".py"):
+        return []
+    path = Path(spec.origin).resolve()
+    if ROOT not in path.parents or "hv_envs" in path.relative_to(ROOT).parts:
+        return []  # outside the project, or the env (keyed by its configuration and version)
+    found = [path]
+    for node in ast.walk(ast.parse(path.read_text())):
+        names = []
+        if isinstance(node, ast.Import):
+            names = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names = [node.module] + [f"{node.module}.{alias.name}" for alias in node.names]
+        for name in names:
+            try:
+                found += _project_sources(name, seen)
+            except (ImportError, ValueError):  # "pkg.attr" is an attribute, not a module
+                continue
+    return sorted(set(found))
+
+
+def _digest(*chunks: bytes) -> str:
+    h = hashlib.sha256()
+    for chunk in chunks:
+        h.update(hashlib.sha256(chunk).digest())
+    return h.hexdigest()[:16]
+
+
+def policy_content_hash(name: str) -> str:
+    """What the policy IS, as a short hash: its records go stale exactly when this changes.
+
+    * built-in: the factory's source (with its design parameters) and every project source
+      file the policy's modules import (``baselines/...``), the spec's env kwargs;
+    * zoo agent or ``.zip``: the bytes of the model file, its observation statistics and card;
+    * ``module:callable``: the module's source and the project modules it imports.
+    """
+    spec = policy_spec(name)
+    kwargs = json.dumps(spec.env_kwargs, sort_keys=True).encode()
+    if name in _FACTORIES:
+        factory = _FACTORIES[name]
+        helper, module = _BUILTIN_CODE.get(name, (factory, factory.__module__))
+        code = inspect.getsource(factory) + inspect.getsource(helper)
+        return _digest(code.encode(), kwargs, *(p.read_bytes() for p in _project_sources(module)))
+    if name.startswith("zoo/") or name.endswith(".zip"):
+        model = ZOO_DIR / name.removeprefix("zoo/") / "model.zip" if name.startswith("zoo/") else Path(name)
+        extra = [model.with_name(f) for f in ("obs_normalization.json", "card.json")]
+        return _digest(model.read_bytes(), kwargs, *(p.read_bytes() for p in extra if p.is_file()))
+    module = name.partition(":")[0]
+    return _digest(name.encode(), kwargs, *(p.read_bytes() for p in _project_sources(module)))
 
 
 def build_policy(name: str, env: Any) -> Any:

@@ -36,7 +36,8 @@ __all__ = ["TrainArgs", "main", "make_vec_env", "train", "write_obs_normalizatio
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ALGOS = ("ppo", "sac", "td3")
-HELD_OUT_EVAL = ("sensor_bias_h_medium", "actuator_limit_elevator_medium")
+# validation scenarios, never flown by the leaderboard: checkpoints are not chosen on the test set
+HELD_OUT_EVAL = ("validation_sensor_bias_h", "validation_actuator_gain")
 
 
 @dataclass

@@ -9,9 +9,14 @@ Families
     seed 001's sensor factors in [0.4, 1] on every measured channel and actuator factors in
     [0.6, 1] on both inputs.
 ``held_out``
-    Faults no design assumed: bias, drift, frozen sensor, stuck and range-limited elevator, a
-    mid-flight onset, a combination. Severity tiers ``easy``/``medium``/``hard`` where the
-    size is a natural knob.
+    Faults no design assumed: sensor bias, drift, noise and freeze; actuator loss of
+    effectiveness, range and rate limits, stuck and jammed elevator; a mid-flight onset; a
+    combination. Each draws its fault size in its tier's band, its onset in a window and the
+    command's size and sign (:data:`HELD_OUT_COMMAND`), so seeds are replicates. Tiers are
+    calibrated by effect on the fault-unaware ``lqr_integral``: ``easy`` >= 1.2x its fault-free
+    score, ``medium`` >= 2x, ``hard`` >= 5x or a departure (``python -m train.calibrate``).
+``validation``
+    Held-out-like scenarios for choosing checkpoints and gains; the leaderboard never flies them.
 """
 
 from __future__ import annotations
@@ -19,13 +24,24 @@ from __future__ import annotations
 import json
 import math
 import numbers
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from typing import Any
+
+import numpy as np
 
 from hv_envs.faults.spec import FaultSpec
 from hv_envs.tasks import DISTURBANCE_PRESETS, Command, Disturbance
 
-__all__ = ["SCENARIOS", "SEED000_COMMAND", "SEED001_COMMAND", "Scenario", "get_scenario"]
+__all__ = [
+    "HELD_OUT_COMMAND",
+    "SCENARIOS",
+    "SEED000_COMMAND",
+    "SEED001_COMMAND",
+    "SEVERITIES",
+    "Scenario",
+    "get_scenario",
+]
 
 #: Seed 001's climbing manoeuvre: +1000 ft and +100 ft/s through zeta = 0.9, wn = 0.1 rad/s.
 SEED001_COMMAND = Command(times_s=(0.0,), h_ft=(1000.0,), V_ftps=(100.0,), zeta=0.9, omega_n=0.1)
@@ -35,8 +51,16 @@ SEED001_COMMAND = Command(times_s=(0.0,), h_ft=(1000.0,), V_ftps=(100.0,), zeta=
 #: through seed 000's prefilter zeta = 0.95, wn = 0.03 rad/s.
 SEED000_COMMAND = Command(times_s=(0.0, 250.0), h_ft=(1000.0, -1000.0), V_ftps=(100.0, -100.0), zeta=0.95, omega_n=0.03)
 
-FAMILIES = ("nominal", "design", "held_out")
+FAMILIES = ("nominal", "design", "held_out", "validation")
 SEVERITIES = ("easy", "medium", "hard")
+
+#: The held-out command: a climb or descent of 800-1200 ft and a speed change of 80-120 ft/s,
+#: size and sign drawn per episode, through seed 001's prefilter.
+HELD_OUT_COMMAND = Command(h_range_ft=(800.0, 1200.0), V_range_ftps=(80.0, 120.0), random_sign=True)
+#: Onset window of the held-out faults that start during the climb, s.
+ONSET_WINDOW_S = (10.0, 30.0)
+#: Onset window of the permanent elevator jams: after the climb transients, s.
+LATE_ONSET_WINDOW_S = (60.0, 80.0)
 
 
 @dataclass(frozen=True)
@@ -197,68 +221,189 @@ def _presets() -> dict[str, Scenario]:
             faults=(_actuator("all", "gain", bounds=(0.6, 1.0)),),
         ),
     ]
-    for tier, bias_ft, drift, stuck_s, limit in (
-        ("easy", 50.0, 0.2, 0.5, 0.6),
-        ("medium", 200.0, 0.5, 1.0, 0.4),
-        ("hard", 500.0, 2.0, 2.0, 0.2),
+    out += _held_out() + _validation()
+    return {s.name: s for s in out}
+
+
+def _deg(*values: float) -> tuple[float, ...]:
+    return tuple(float(np.radians(v)) for v in values)
+
+
+def _tiered(
+    base: str,
+    text: str,
+    make: Callable[[tuple[float, float]], tuple[FaultSpec, ...]],
+    bands: dict[str, tuple],
+    **kw: Any,
+) -> list[Scenario]:
+    """One held-out scenario per tier; ``make(band)`` gives the faults, ``text`` takes ``{lo}``/``{hi}``."""
+    return [
+        Scenario(
+            f"{base}_{tier}",
+            text.format(lo=band[0], hi=band[1]),
+            "held_out",
+            faults=make(band),
+            command=HELD_OUT_COMMAND,
+            severity=tier,
+        )
+        for tier, band in bands.items()
+    ]
+
+
+def _held_out() -> list[Scenario]:
+    """The held-out suite, calibrated by effect on the fault-unaware ``lqr_integral`` (``python -m train.calibrate``).
+
+    Bands are the ranges each tier draws its magnitude from (per episode, per channel); onsets
+    are drawn in :data:`ONSET_WINDOW_S` (or :data:`LATE_ONSET_WINDOW_S`) and the command's size
+    and sign in :data:`HELD_OUT_COMMAND`. Kinds whose effect on the reference jumps from nothing
+    to a departure (every elevator fault: the airframe is pitch-unstable and the reference flies
+    the climb on Phi) have one tier only, the one their effect reaches while the vehicle is still
+    recoverable in principle; ``train.calibrate`` shows a fault-aware design flying them where one
+    exists.
+    """
+    window = {"onset_range_s": ONSET_WINDOW_S}
+    out = _tiered(
+        "sensor_bias_h",
+        "Altitude sensor bias drawn in [{lo:g}, {hi:g}] ft from an onset drawn in 10-30 s",
+        lambda b: (_sensor("h", "bias", bounds=b, **window),),
+        {"easy": (150.0, 200.0), "medium": (400.0, 500.0), "hard": (1300.0, 1600.0)},
+    )
+    out += _tiered(
+        "sensor_drift_V",
+        "Airspeed sensor drift drawn in [{lo:g}, {hi:g}] ft/s per s from an onset drawn in 10-30 s",
+        lambda b: (_sensor("V", "drift", bounds=b, **window),),
+        {"easy": (0.2, 0.3), "medium": (0.9, 1.1), "hard": (3.0, 4.0)},
+    )
+    out += _tiered(
+        "sensor_noise_h",
+        "Altitude sensor white noise, standard deviation drawn in [{lo:g}, {hi:g}] ft",
+        lambda b: (_sensor("h", "noise", bounds=b),),
+        {"easy": (60.0, 70.0), "medium": (90.0, 110.0), "hard": (250.0, 300.0)},
+    )
+    out += _tiered(
+        "sensor_noise_V",
+        "Airspeed sensor white noise, standard deviation drawn in [{lo:g}, {hi:g}] ft/s",
+        lambda b: (_sensor("V", "noise", bounds=b),),
+        {"easy": (18.0, 22.0), "medium": (30.0, 35.0), "hard": (80.0, 100.0)},
+    )
+    out += _tiered(
+        "sensor_noise_alpha_q",
+        "alpha and q sensor white noise (full observation), standard deviation drawn in "
+        "[{lo:.2g}, {hi:.2g}] rad, rad/s",
+        lambda b: (_sensor("alpha", "noise", bounds=b), _sensor("q", "noise", bounds=b)),
+        {"easy": _deg(0.1, 0.12), "medium": _deg(0.2, 0.25), "hard": _deg(0.6, 0.8)},
+    )
+    out += _tiered(
+        "actuator_gain",
+        "Phi and elevator effectiveness, each drawn in [{lo:g}, {hi:g}], of the total input (about zero)",
+        lambda b: (_actuator("all", "gain", bounds=b, about="zero"),),
+        {"easy": (0.70, 0.74), "medium": (0.62, 0.66), "hard": (0.53, 0.56)},
+    )
+    out += _tiered(
+        "actuator_limit_Phi",
+        "Phi (engine) range reduced to a fraction drawn in [{lo:g}, {hi:g}] of its deviation range about trim",
+        lambda b: (_actuator("Phi", "limit", bounds=b),),
+        {"easy": (0.38, 0.45), "medium": (0.25, 0.3), "hard": (0.05, 0.08)},
+    )
+    for tier, phi, bias in (
+        ("easy", (0.85, 0.9), (50.0, 80.0)),
+        ("medium", (0.75, 0.8), (150.0, 200.0)),
+        ("hard", (0.6, 0.65), (500.0, 700.0)),
     ):
-        out += [
+        out.append(
             Scenario(
-                f"sensor_bias_h_{tier}",
-                f"Altitude sensor bias of +{bias_ft:g} ft from t = 20 s",
+                f"combined_{tier}",
+                f"Phi effectiveness in [{phi[0]:g}, {phi[1]:g}] (about zero), h and V sensor gains 0.9, an altitude "
+                f"bias in [{bias[0]:g}, {bias[1]:g}] ft from an onset in 10-30 s, a gust",
                 "held_out",
-                faults=(_sensor("h", "bias", magnitude=bias_ft, onset_s=20.0),),
+                faults=(
+                    _actuator("Phi", "gain", bounds=phi, about="zero"),
+                    _sensor("h", "gain", magnitude=0.9),
+                    _sensor("V", "gain", magnitude=0.9),
+                    _sensor("h", "bias", bounds=bias, **window),
+                ),
+                command=HELD_OUT_COMMAND,
+                disturbance=Disturbance("gust"),
                 severity=tier,
-            ),
-            Scenario(
-                f"sensor_drift_V_{tier}",
-                f"Airspeed sensor drift of {drift:g} ft/s per s from t = 20 s",
-                "held_out",
-                faults=(_sensor("V", "drift", magnitude=drift, onset_s=20.0),),
-                severity=tier,
-            ),
-            Scenario(
-                f"actuator_stuck_elevator_{tier}",
-                f"Elevator stuck at its t = 20 s position for {stuck_s:g} s",
-                "held_out",
-                faults=(_actuator("delta_e", "stuck", onset_s=20.0, duration_s=stuck_s),),
-                severity=tier,
-            ),
-            Scenario(
-                f"actuator_limit_elevator_{tier}",
-                f"Elevator range reduced to {limit:.0%} of its deviation range about trim",
-                "held_out",
-                faults=(_actuator("delta_e", "limit", magnitude=limit),),
-                severity=tier,
-            ),
-        ]
-    out += [
-        Scenario(
+            )
+        )
+    late = {"onset_range_s": LATE_ONSET_WINDOW_S}
+    single = [
+        (
+            "actuator_rate_Phi",
+            "medium",
+            "Phi (engine) slew rate limited to a rate drawn in [0.008, 0.011] per s",
+            (_actuator("Phi", "rate_limit", bounds=(0.008, 0.011)),),
+        ),
+        (
+            "actuator_stuck_elevator",
+            "hard",
+            "Elevator stuck for the rest of the flight at its position at an onset drawn in 60-80 s",
+            (_actuator("delta_e", "stuck", **late),),
+        ),
+        (
+            "actuator_stuck_offset_elevator",
+            "hard",
+            "Elevator jams for the rest of the flight at its position plus an offset drawn in [0.1, 0.3] deg, "
+            "at an onset drawn in 60-80 s",
+            (_actuator("delta_e", "stuck_offset", bounds=_deg(0.1, 0.3), **late),),
+        ),
+        (
+            "actuator_limit_elevator",
+            "hard",
+            "Elevator range reduced to a fraction drawn in [0.06, 0.07] of its deviation range about trim "
+            "(+/-0.9 to 1.05 deg)",
+            (_actuator("delta_e", "limit", bounds=(0.06, 0.07)),),
+        ),
+        (
+            "actuator_rate_elevator",
+            "hard",
+            "Elevator slew rate limited to a rate drawn in [0.08, 0.1] deg/s",
+            (_actuator("delta_e", "rate_limit", bounds=_deg(0.08, 0.1)),),
+        ),
+        (
             "sensor_frozen_h",
-            "Altitude sensor frozen at t = 30 s for 20 s, then recovers",
-            "held_out",
-            faults=(_sensor("h", "frozen", onset_s=30.0, duration_s=20.0),),
+            "hard",
+            "Altitude sensor frozen for the rest of the flight from an onset drawn in 20-40 s",
+            (_sensor("h", "frozen", onset_range_s=(20.0, 40.0)),),
         ),
-        Scenario(
-            "midflight_elevator_loss",
-            "Elevator effectiveness ramps from 1 to 0.5 over 5 s from t = 30 s",
-            "held_out",
-            faults=(_actuator("delta_e", "gain", magnitude=0.5, onset_s=30.0, ramp_s=5.0),),
-        ),
-        Scenario(
-            "combined",
-            "h, V sensor gains 0.7, elevator effectiveness 0.7, +100 ft altitude bias from t = 40 s, gust",
-            "held_out",
-            faults=(
-                _sensor("h", "gain", magnitude=0.7),
-                _sensor("V", "gain", magnitude=0.7),
-                _actuator("delta_e", "gain", magnitude=0.7),
-                _sensor("h", "bias", magnitude=100.0, onset_s=40.0),
-            ),
-            disturbance=Disturbance("gust"),
+        (
+            "midflight_actuator_loss",
+            "easy",
+            "Mid-flight loss of Phi and elevator effectiveness (about zero) ramping over 5 s from an onset drawn "
+            "in 20-40 s to factors drawn in [0.53, 0.56]",
+            (_actuator("all", "gain", bounds=(0.53, 0.56), about="zero", onset_range_s=(20.0, 40.0), ramp_s=5.0),),
         ),
     ]
-    return {s.name: s for s in out}
+    out += [
+        Scenario(name, text, "held_out", faults=faults, command=HELD_OUT_COMMAND, severity=tier)
+        for name, tier, text, faults in single
+    ]
+    return out
+
+
+def _validation() -> list[Scenario]:
+    """Scenarios for choosing checkpoints and gains, never flown by the leaderboard.
+
+    Same kinds as two held-out bases but other sizes and onsets, so that a choice made on them
+    is not a choice made on the test set.
+    """
+    return [
+        Scenario(
+            "validation_sensor_bias_h",
+            "Validation: altitude sensor bias drawn in [200, 300] ft from an onset drawn in 40-60 s",
+            "validation",
+            faults=(_sensor("h", "bias", bounds=(200.0, 300.0), onset_range_s=(40.0, 60.0)),),
+            command=HELD_OUT_COMMAND,
+        ),
+        Scenario(
+            "validation_actuator_gain",
+            "Validation: Phi and elevator effectiveness drawn in [0.6, 0.64] (about zero)",
+            "validation",
+            faults=(_actuator("all", "gain", bounds=(0.6, 0.64), about="zero"),),
+            command=HELD_OUT_COMMAND,
+        ),
+    ]
 
 
 #: Every named scenario.

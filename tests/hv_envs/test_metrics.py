@@ -8,12 +8,15 @@ from hv_envs.metrics import (
     EpisodeLog,
     bootstrap_ci,
     cvar,
+    degradation_ratio,
+    departure_rate,
     episode_metrics,
     iae,
     nmae,
     recovery_time,
     rmse,
     step_response,
+    stratified_bootstrap_ci,
 )
 
 
@@ -95,3 +98,40 @@ def test_aggregates():
     assert lo < values.mean() < hi
     assert bootstrap_ci(values) == bootstrap_ci(values)  # seeded
     assert cvar(values, 0.2) == 10.0 and cvar(values, 0.4) == 7.0
+
+
+def test_degradation_ratio_and_departure_rate():
+    assert degradation_ratio([0.2, 0.4], [0.1, 0.1]) == pytest.approx(3.0)
+    assert degradation_ratio([DEPARTURE_SCORE], [0.5]) == pytest.approx(20.0)
+    assert np.isnan(degradation_ratio([0.2], [0.0])) and np.isnan(degradation_ratio([], [0.1]))
+    assert departure_rate([True, False, False, True]) == 0.5 and np.isnan(departure_rate([]))
+
+
+def test_worst_case_is_the_single_worst_at_zero_fraction():
+    assert cvar(np.array([0.1, 0.7, 0.3]), 0.0) == 0.7
+
+
+def test_recovery_time_after_a_midflight_onset_on_a_hand_computed_log():
+    # commanded change 100 ft (h) and 10 ft/s (V); band 5 % = 5 ft / 0.5 ft/s. Onset at t = 3 s;
+    # the h error is 20 ft at t = 4, 5 (outside), 4 ft at t = 6 (inside) and 0 after: recovered at
+    # t = 6, 3 s after the onset. Before the onset an excursion (t = 1) does not count.
+    cmd = np.tile([100.0, 10.0], (10, 1))
+    ref = np.zeros((10, 2))
+    y = np.zeros((10, 2))
+    y[0, 0] = 50.0
+    y[3:5, 0] = 20.0
+    y[5, 0] = 4.0
+    log = make_log(y, ref, cmd, fault_onsets=[3.0, 0.0])
+    assert episode_metrics(log)["recovery_time_s"] == pytest.approx(3.0)
+    y[-1, 1] = 1.0  # V out of its band at the end: never recovers
+    assert np.isnan(episode_metrics(make_log(y, ref, cmd, fault_onsets=[3.0]))["recovery_time_s"])
+    no_midflight_onset = make_log(y, ref, cmd, fault_onsets=[0.0])
+    assert np.isnan(episode_metrics(no_midflight_onset)["recovery_time_s"])
+
+
+def test_stratified_bootstrap_holds_single_episode_groups_fixed():
+    # two deterministic scenarios (one episode each): no spread at all, the CI is the point
+    assert stratified_bootstrap_ci([np.array([0.2]), np.array([0.4])]) == pytest.approx((0.3, 0.3))
+    lo, hi = stratified_bootstrap_ci([np.array([0.2]), np.array([1.0, 2.0, 3.0])])
+    assert (0.2 + 1.0) / 2 <= lo < (0.2 + 2.0) / 2 < hi <= (0.2 + 3.0) / 2
+    assert np.isnan(stratified_bootstrap_ci([])[0])
