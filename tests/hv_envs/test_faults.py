@@ -60,11 +60,98 @@ def test_fault_spec_round_trip():
         ({"target": "sensor", "channel": "h", "kind": "gain", "magnitude": 0.5, "onset_s": -1}, "onset_s"),
         ({"target": "sensor", "channel": "h", "kind": "gain", "magnitude": 0.5, "about": "mean"}, "about='mean'"),
         ({"target": "actuator", "channel": "delta_e", "kind": "noise", "magnitude": 0.1}, "kind='noise'"),
+        # bad input that used to slip through or fail without naming the field (issue 16)
+        ({"target": "sensor", "channel": "h", "kind": "bias", "magnitude": "abc"}, "FaultSpec.magnitude"),
+        ({"target": "sensor", "channel": "h", "kind": "bias", "magnitude": True}, "FaultSpec.magnitude"),
+        ({"target": "sensor", "channel": "h", "kind": "bias", "magnitude": float("nan")}, "FaultSpec.magnitude"),
+        ({"target": "sensor", "channel": "h", "kind": "bias", "bounds": "ab"}, "FaultSpec.bounds"),
+        ({"target": "sensor", "channel": "h", "kind": "bias", "bounds": (0.0, "x")}, r"FaultSpec.bounds\[1\]"),
+        ({"target": "sensor", "channel": "h", "kind": "bias", "magnitude": 1, "onset_s": "5"}, "FaultSpec.onset_s"),
+        ({"target": "sensor", "channel": "h", "kind": "bias", "magnitude": 1, "walk_std": None}, "walk_std"),
+        ({"target": "sensor", "channel": "h", "kind": "bias", "magnitude": 1, "duration_s": "1"}, "duration_s"),
+        ({"target": "sensor", "channel": ["h"], "kind": "bias", "magnitude": 1}, "FaultSpec.channel"),
+        ({"target": "sensor", "channel": "h", "kind": ["bias"], "magnitude": 1}, "FaultSpec.kind"),
+        ({"target": None, "channel": "h", "kind": "bias", "magnitude": 1}, "FaultSpec.target"),
+        ({"target": "sensor", "channel": "h", "kind": "bias", "magnitude": 1, "variation": 3}, "variation"),
+        ({"target": "actuator", "channel": "delta_e", "kind": "rate_limit", "magnitude": -0.1}, "rate_limit"),
+        ({"target": "actuator", "channel": "delta_e", "kind": "stuck_offset"}, "exactly one of"),
+        (
+            {"target": "actuator", "channel": "delta_e", "kind": "stuck_offset", "magnitude": 0.01, "ramp_s": 1},
+            "ramp_s",
+        ),
+        ({"target": "actuator", "channel": "Phi", "kind": "rate_limit", "magnitude": 0.1, "ramp_s": 2}, "ramp_s"),
+        ({"target": "sensor", "channel": "h", "kind": "frozen", "onset_range_s": (5.0, 1.0)}, "low <= high"),
+        ({"target": "sensor", "channel": "h", "kind": "frozen", "onset_range_s": (-1.0, 1.0)}, ">= 0"),
+        ({"target": "sensor", "channel": "h", "kind": "frozen", "onset_range_s": 3.0}, "onset_range_s"),
+        (
+            {"target": "sensor", "channel": "h", "kind": "frozen", "onset_s": 2.0, "onset_range_s": (1.0, 3.0)},
+            "exclusive",
+        ),
     ],
 )
 def test_bad_fault_specs_raise_value_error(kwargs, match):
     with pytest.raises(ValueError, match=match):
         FaultSpec(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("data", "match"),
+    [
+        ({"target": "sensor"}, r"missing the required keys \['channel', 'kind'\]"),
+        ({}, "missing the required keys"),
+        ("sensor", "must be a FaultSpec or a dict"),
+        (None, "must be a FaultSpec or a dict"),
+    ],
+)
+def test_fault_dicts_missing_fields_raise_value_error_naming_them(data, match):
+    with pytest.raises(ValueError, match=match):
+        FaultSpec.coerce(data)
+    with pytest.raises(ValueError, match=match):
+        make([data])
+
+
+def _scenario(**changes):
+    return {**SCENARIOS["nominal"].to_dict(), **changes}
+
+
+@pytest.mark.parametrize(
+    ("changes", "match"),
+    [
+        ({"command": "abc"}, "Command must be a Command or a dict"),
+        ({"command": {"bogus": 1}}, r"Command got unknown keys \['bogus'\]"),
+        ({"command": {"h_ft": "abc"}}, "Command.h_ft must be a list"),
+        ({"command": {"h_ft": ["x"]}}, r"Command.h_ft\[0\]"),
+        ({"command": {"h_range_ft": [1.0]}}, "Command.h_range_ft must be"),
+        ({"command": {"random_sign": "yes"}}, "Command.random_sign"),
+        ({"command": {"zeta": "0.9"}}, "Command.zeta"),
+        ({"disturbance": "storm"}, "Scenario.disturbance='storm' is not a preset"),
+        ({"disturbance": 3}, "Disturbance must be a Disturbance or a dict"),
+        ({"disturbance": {"kind": "gust", "power": 2}}, r"unknown keys \['power'\]"),
+        ({"disturbance": {"kind": ["gust"]}}, "Disturbance.kind"),
+        ({"disturbance": {"angles_in_deg": "no"}}, "Disturbance.angles_in_deg"),
+        ({"severity": "extreme"}, "Scenario.severity='extreme'"),
+        ({"name": 5}, "Scenario.name must be a string"),
+        ({"description": None}, "Scenario.description must be a string"),
+        ({"family": "test"}, "Scenario.family='test'"),
+        ({"duration_s": "100"}, "Scenario.duration_s must be a finite number"),
+        ({"duration_s": -1.0}, "Scenario.duration_s"),
+        ({"duration_s": True}, "Scenario.duration_s"),
+        ({"faults": {"target": "sensor"}}, "Scenario.faults must be a list"),
+        ({"faults": [{"target": "sensor"}]}, "missing the required keys"),
+        ({"color": "red"}, r"Scenario got unknown keys \['color'\]"),
+    ],
+)
+def test_bad_scenarios_raise_value_error_naming_the_field(changes, match):
+    with pytest.raises(ValueError, match=match):
+        Scenario.from_json(json.dumps(_scenario(**changes)))
+
+
+def test_scenario_accepts_a_disturbance_preset_by_name_and_rejects_bad_json():
+    assert Scenario.from_dict(_scenario(disturbance="gust")).disturbance == SCENARIOS["combined_easy"].disturbance
+    with pytest.raises(ValueError, match="missing the required keys"):
+        Scenario.from_dict({"name": "x"})
+    with pytest.raises(ValueError, match="needs JSON text"):
+        Scenario.from_json("{not json")
 
 
 def test_unknown_scenario_and_fault_keys_raise():
@@ -231,4 +318,82 @@ def test_actuator_faults_change_the_trajectory_sensor_faults_do_not():
 def test_gym_make_scenario_override():
     env = gym.make("HypersonicSensorFault-v0", scenario="sensor_bias_h_hard")
     _, info = env.reset(seed=0)
-    assert info["faults"][0]["kind"] == "bias" and info["faults"][0]["value"] == 500.0
+    assert info["faults"][0]["kind"] == "bias" and 1300.0 <= info["faults"][0]["value"] <= 1600.0
+
+
+def test_rate_limit_follows_its_formula_from_trim():
+    rate = 0.02  # rad/s on the elevator
+    env = make([FaultSpec("actuator", "delta_e", "rate_limit", magnitude=rate)])
+    env.reset(seed=0)
+    trim, dt = env.trim_point.u[1], env.control_dt
+    previous = trim
+    for k in range(6):
+        _, _, _, _, info = env.step(np.array([0.0, 1.0], dtype=np.float32))
+        # u_k = u_{k-1} + clip(c_k - u_{k-1}, +/- r (t_k - t_{k-1})); t_0 = 0 and u_{-1} = trim
+        assert info["u_applied"][1] == pytest.approx(trim + rate * dt * k)
+        assert info["u_applied"][1] - previous <= rate * dt + 1e-12
+        previous = info["u_applied"][1]
+    # a commanded step below the rate passes unchanged
+    env = make([FaultSpec("actuator", "delta_e", "rate_limit", magnitude=10.0)])
+    env.reset(seed=0)
+    env.step(ZERO)
+    _, _, _, _, info = env.step(np.array([0.0, 0.01], dtype=np.float32))
+    assert info["u_applied"][1] == pytest.approx(info["u_commanded"][1])
+
+
+def test_stuck_offset_holds_onset_position_plus_offset():
+    offset = np.radians(0.3)
+    env = make([FaultSpec("actuator", "delta_e", "stuck_offset", magnitude=offset, onset_s=0.5)])
+    env.reset(seed=0)
+    commanded = {}
+    for k in range(20):
+        _, _, _, _, info = env.step(excite(k))
+        start = round(info["time_s"] - env.control_dt, 6)
+        commanded[start] = info["u_commanded"][1]
+        if start >= 0.5:
+            assert info["u_applied"][1] == pytest.approx(commanded[0.5] + offset)
+            assert info["faults"][0]["value"] == pytest.approx(commanded[0.5] + offset)
+        else:
+            assert info["u_applied"][1] == info["u_commanded"][1]
+
+
+def test_onset_window_draws_after_the_magnitude_from_the_fault_generator():
+    spec = FaultSpec("sensor", "h", "bias", bounds=(10.0, 20.0), onset_range_s=(1.0, 2.0))
+    assert spec.draws == ("magnitude", "onset")
+    env = make([spec])
+    seen = set()
+    for seed in (0, 1, 2):
+        _, info = env.reset(seed=seed)
+        fault = info["faults"][0]
+        assert 10.0 <= fault["value"] <= 20.0 and 1.0 <= fault["onset_s"] <= 2.0
+        # the documented draw order, from the env's generator construction for fault i = 0
+        root = np.random.default_rng(seed).integers(0, 2**63 - 1, size=2)[0]
+        rng = np.random.default_rng([int(root), 0])
+        assert (fault["value"], fault["onset_s"]) == (rng.uniform(10.0, 20.0), rng.uniform(1.0, 2.0))
+        seen.add((fault["value"], fault["onset_s"]))
+        for info in run(env, 50, seed=seed):
+            offset = info["measurement"][0] - info["state"][0]
+            assert offset == (pytest.approx(fault["value"]) if info["time_s"] >= fault["onset_s"] else 0.0)
+    assert len(seen) == 3
+
+
+def test_command_draws_size_then_sign():
+    from hv_envs.tasks import Command
+
+    command = Command(h_range_ft=(800.0, 1200.0), V_range_ftps=(80.0, 120.0), random_sign=True)
+    levels = command.levels(np.random.default_rng(7))
+    rng = np.random.default_rng(7)
+    h, v = rng.uniform(800.0, 1200.0, size=1), rng.uniform(80.0, 120.0, size=1)
+    signs = 1 - 2 * rng.integers(0, 2, size=2)
+    assert levels.tolist() == [[h[0] * signs[0], v[0] * signs[1]]]
+    assert command.random and not Command().random
+    drawn = {tuple(np.sign(command.levels(np.random.default_rng(s))[0])) for s in range(20)}
+    assert len(drawn) == 4  # climbs and descents, speed-ups and slow-downs
+
+
+def test_design_scenarios_keep_the_papers_values():
+    seed000 = SCENARIOS["seed000_sensor_gain"]
+    assert [(f.channel, f.kind, f.magnitude) for f in seed000.faults] == [("h", "gain", 0.5), ("V", "gain", 0.5)]
+    assert not seed000.random and not SCENARIOS["nominal"].random
+    assert SCENARIOS["seed001_actuator_gain"].faults[0].bounds == (0.6, 1.0)
+    assert SCENARIOS["seed001_sensor_gain"].faults[0].bounds == (0.4, 1.0)
