@@ -11,9 +11,9 @@ CASES = [
     ("HypersonicSensorFault-v0", "seed000_sensor_gain"),
     ("HypersonicSensorFault-v0", "sensor_frozen_h"),
     ("HypersonicActuatorFault-v0", "seed001_actuator_gain"),
-    ("HypersonicActuatorFault-v0", "actuator_stuck_elevator_hard"),
-    ("FlexibleHypersonicSensorFault-v0", "combined"),
-    ("FlexibleHypersonicActuatorFault-v0", "actuator_limit_elevator_medium"),
+    ("HypersonicActuatorFault-v0", "actuator_gain_hard"),
+    ("FlexibleHypersonicSensorFault-v0", "seed001_sensor_gain"),
+    ("FlexibleHypersonicActuatorFault-v0", "actuator_limit_Phi_medium"),
 ]
 
 
