@@ -259,7 +259,18 @@ def _held_out() -> list[Scenario]:
     to a departure (every elevator fault: the airframe is pitch-unstable and the reference flies
     the climb on Phi) have one tier only, the one their effect reaches while the vehicle is still
     recoverable in principle; ``train.calibrate`` shows a fault-aware design flying them where one
-    exists.
+    exists. Single tiers and why:
+
+    * elevator stuck (at its position, or jammed at an offset) for the rest of the flight, range
+      limit, rate limit, and a frozen altitude sensor: the reference is unaffected by short or small
+      faults (stuck 3 s, range +/-1.2 deg, rate 0.15 deg/s, frozen 15 s: <= 1.7x) and departs just
+      beyond; only ``hard``. A fault-aware LQR flies each (Phi-only design for the stuck elevator,
+      slower integral action for the others).
+    * ``midflight_actuator_loss``: a stronger loss than ~0.52 leaves Phi unable to give the trim
+      thrust (``f Phi_max < Phi_trim``), uncontrollable for any controller; the largest recoverable
+      loss degrades the reference < 2x, so ``easy`` only.
+    * ``actuator_rate_Phi``: the effect is not monotonic in the rate (0.015/s: none; 0.012/s: 3.5x;
+      0.002/s: 4.2x); the band that reliably bites is ``medium``.
     """
     window = {"onset_range_s": ONSET_WINDOW_S}
     out = _tiered(
