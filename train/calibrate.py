@@ -35,7 +35,7 @@ import numpy as np
 
 from baselines.lqr import LQRIntegralPolicy
 from baselines.policy import ClassicalPolicy
-from hv_envs.faults import SCENARIOS, Scenario
+from hv_envs.faults import SCENARIOS, FaultSpec, Scenario
 from hv_envs.metrics import episode_metrics
 from train.evaluate import run_episode
 
@@ -128,6 +128,37 @@ AWARE: dict[str, dict[str, Any]] = {
 }
 
 
+def _probe(base: str, suffix: str, *faults: FaultSpec) -> Scenario:
+    return replace(SCENARIOS[base], name=f"{base}__{suffix}", faults=faults, severity=None)
+
+
+def probes() -> list[Scenario]:
+    """Smaller (or larger) faults than the single-tier scenarios, showing why they have one tier.
+
+    Not registered and never on the leaderboard: ``--probes`` flies them beside the suite.
+    """
+    late = {"onset_range_s": SCENARIOS["actuator_stuck_elevator"].faults[0].onset_range_s}
+    return [
+        _probe("actuator_stuck_elevator", "3s", FaultSpec("actuator", "delta_e", "stuck", duration_s=3.0, **late)),
+        _probe("actuator_limit_elevator", "0.12", FaultSpec("actuator", "delta_e", "limit", magnitude=0.12)),
+        _probe(
+            "actuator_rate_elevator",
+            "0.15deg",
+            FaultSpec("actuator", "delta_e", "rate_limit", magnitude=float(np.radians(0.15))),
+        ),
+        _probe(
+            "sensor_frozen_h", "15s", FaultSpec("sensor", "h", "frozen", onset_range_s=(20.0, 40.0), duration_s=15.0)
+        ),
+        _probe(
+            "midflight_actuator_loss",
+            "0.45",
+            FaultSpec("actuator", "all", "gain", magnitude=0.45, about="zero", onset_range_s=(20.0, 40.0), ramp_s=5.0),
+        ),
+        _probe("actuator_rate_Phi", "0.015", FaultSpec("actuator", "Phi", "rate_limit", magnitude=0.015)),
+        _probe("actuator_rate_Phi", "0.002", FaultSpec("actuator", "Phi", "rate_limit", magnitude=0.002)),
+    ]
+
+
 def _aware_policy(env: gym.Env, seed: int, design: dict[str, Any]) -> SwitchAtOnset:
     """The fault-aware LQR for this seed's draws (read from ``info`` at reset, as an oracle would)."""
     base = env.unwrapped
@@ -204,16 +235,21 @@ def calibrate(
     seeds: tuple[int, ...] = (0, 1, 2),
     workers: int = 1,
     aware: bool = True,
+    extra: list[Scenario] | None = None,
 ) -> list[dict[str, Any]]:
-    """One row per (vehicle, held-out scenario): the reference's score, its twin's, the ratio, the checks."""
-    names = scenarios or held_out_scenarios()
+    """One row per (vehicle, held-out scenario): the reference's score, its twin's, the ratio, the checks.
+
+    ``extra`` scenarios (e.g. :func:`probes`) are flown after the named ones, without a tier.
+    """
+    names = held_out_scenarios() if scenarios is None else scenarios
     unknown = [n for n in names if n not in SCENARIOS]
     if unknown:
         raise ValueError(f"scenarios {unknown} are unknown; held-out scenarios: {held_out_scenarios()}")
     for vehicle in vehicles:
         if vehicle not in VEHICLE_ENV:
             raise ValueError(f"vehicle={vehicle!r} is not allowed; allowed: {sorted(VEHICLE_ENV)}")
-    tasks = [(v, SCENARIOS[n], seeds, aware and n in AWARE) for v in vehicles for n in names]
+    flown = [SCENARIOS[n] for n in names] + list(extra or ())
+    tasks = [(v, sc, seeds, aware and sc.name in AWARE) for v in vehicles for sc in flown]
     if workers <= 1:
         return [_fly(*task) for task in tasks]
     with cf.ProcessPoolExecutor(max_workers=workers) as pool:
@@ -249,13 +285,20 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="evaluation seeds")
     parser.add_argument("--workers", type=int, default=2, help="local processes (>= 1)")
     parser.add_argument("--no-aware", action="store_true", help="skip the fault-aware LQR checks")
+    parser.add_argument("--probes", action="store_true", help="also fly the probes: why some kinds have one tier")
+    parser.add_argument("--probes-only", action="store_true", help="fly the probes and no held-out scenario")
     parser.add_argument("--fingerprints", action="store_true", help="print each seed's draws and score")
     parser.add_argument("--json", type=Path, default=None, help="also write the rows as JSON here")
     args = parser.parse_args(argv)
     if args.workers < 1:
         parser.error(f"--workers must be >= 1, got {args.workers}")
     rows = calibrate(
-        tuple(args.vehicle or VEHICLE_ENV), args.scenario, tuple(args.seeds), args.workers, not args.no_aware
+        tuple(args.vehicle or VEHICLE_ENV),
+        [] if args.probes_only else args.scenario,
+        tuple(args.seeds),
+        args.workers,
+        not args.no_aware,
+        probes() if args.probes or args.probes_only else None,
     )
     print(format_table(rows))
     if args.fingerprints:

@@ -263,14 +263,15 @@ def _held_out() -> list[Scenario]:
 
     * elevator stuck (at its position, or jammed at an offset) for the rest of the flight, range
       limit, rate limit, and a frozen altitude sensor: the reference is unaffected by short or small
-      faults (stuck 3 s, range +/-1.2 deg, rate 0.15 deg/s, frozen 15 s: <= 1.7x) and departs just
-      beyond; only ``hard``. A fault-aware LQR flies each (Phi-only design for the stuck elevator,
-      slower integral action for the others).
-    * ``midflight_actuator_loss``: a stronger loss than ~0.52 leaves Phi unable to give the trim
-      thrust (``f Phi_max < Phi_trim``), uncontrollable for any controller; the largest recoverable
-      loss degrades the reference < 2x, so ``easy`` only.
-    * ``actuator_rate_Phi``: the effect is not monotonic in the rate (0.015/s: none; 0.012/s: 3.5x;
-      0.002/s: 4.2x); the band that reliably bites is ``medium``.
+      faults and departs just beyond (``python -m train.calibrate --probes``: stuck 3 s, range
+      +/-1.8 deg, rate 0.15 deg/s: 1.00x; frozen 15 s: 1.4x); only ``hard``. A fault-aware LQR
+      flies each (Phi-only design for the stuck elevator, slower integral action for the others).
+    * ``midflight_actuator_loss``: a loss to 0.45 departs (Phi can no longer give the trim thrust,
+      ``f Phi_max < Phi_trim`` below about 0.52, uncontrollable for any controller); the largest
+      recoverable loss degrades the reference < 2x, so ``easy`` only.
+    * ``actuator_rate_Phi``: the effect is not monotonic in the rate and jumps with the command's
+      direction (0.015/s: 1.35x, 0.002/s: 3.9x on the mean, never 5x); the band that bites on every
+      vehicle is ``medium``.
     """
     window = {"onset_range_s": ONSET_WINDOW_S}
     out = _tiered(
