@@ -397,3 +397,21 @@ def test_design_scenarios_keep_the_papers_values():
     assert not seed000.random and not SCENARIOS["nominal"].random
     assert SCENARIOS["seed001_actuator_gain"].faults[0].bounds == (0.6, 1.0)
     assert SCENARIOS["seed001_sensor_gain"].faults[0].bounds == (0.4, 1.0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"command": {"bogus": 1}}, r"Command got unknown keys \['bogus'\]"),
+        ({"command": {"V_ftps": [1.0, 2.0]}}, "equal length"),
+        ({"faults": [{"target": "sensor"}]}, "missing the required keys"),
+        ({"faults": [{"target": "sensor", "channel": "h", "kind": "bias", "magnitude": "abc"}]}, "FaultSpec.magnitude"),
+        ({"disturbance": {"kind": "gust", "scale": "big"}}, "Disturbance.scale"),
+    ],
+)
+def test_env_kwargs_with_bad_task_pieces_raise_value_error(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make("HypersonicSensorFault-v0", **kwargs)
+    env = gym.make("HypersonicSensorFault-v0")
+    with pytest.raises(ValueError, match=match):
+        env.reset(seed=0, options=kwargs)
