@@ -358,18 +358,23 @@ def test_stuck_offset_holds_onset_position_plus_offset():
 
 
 def test_onset_window_draws_after_the_magnitude_from_the_fault_generator():
+    from hv_envs.faults import build_fault
+
     spec = FaultSpec("sensor", "h", "bias", bounds=(10.0, 20.0), onset_range_s=(1.0, 2.0))
     assert spec.draws == ("magnitude", "onset")
+    fault = build_fault(spec, 0, 0.0)
+    fault.reset(np.random.default_rng(3))
+    rng = np.random.default_rng(3)
+    assert (fault.value, fault.onset) == (rng.uniform(10.0, 20.0), rng.uniform(1.0, 2.0))
+    assert fault.info(1.0)["onset_s"] == fault.onset
+    # in the env: seeded, inside the window and the band, different per seed, and acting from the drawn onset
     env = make([spec])
     seen = set()
     for seed in (0, 1, 2):
         _, info = env.reset(seed=seed)
         fault = info["faults"][0]
         assert 10.0 <= fault["value"] <= 20.0 and 1.0 <= fault["onset_s"] <= 2.0
-        # the documented draw order, from the env's generator construction for fault i = 0
-        root = np.random.default_rng(seed).integers(0, 2**63 - 1, size=2)[0]
-        rng = np.random.default_rng([int(root), 0])
-        assert (fault["value"], fault["onset_s"]) == (rng.uniform(10.0, 20.0), rng.uniform(1.0, 2.0))
+        assert env.reset(seed=seed)[1]["faults"][0] == fault
         seen.add((fault["value"], fault["onset_s"]))
         for info in run(env, 50, seed=seed):
             offset = info["measurement"][0] - info["state"][0]
