@@ -11,9 +11,11 @@ CASES = [
     ("HypersonicSensorFault-v0", "seed000_sensor_gain"),
     ("HypersonicSensorFault-v0", "sensor_frozen_h"),
     ("HypersonicActuatorFault-v0", "seed001_actuator_gain"),
-    ("HypersonicActuatorFault-v0", "actuator_stuck_elevator_hard"),
-    ("FlexibleHypersonicSensorFault-v0", "combined"),
-    ("FlexibleHypersonicActuatorFault-v0", "actuator_limit_elevator_medium"),
+    ("HypersonicActuatorFault-v0", "actuator_gain_hard"),
+    ("HypersonicSensorFault-v0", "sensor_noise_h_medium"),
+    ("FlexibleHypersonicSensorFault-v0", "combined_medium"),
+    ("FlexibleHypersonicActuatorFault-v0", "actuator_limit_Phi_medium"),
+    ("FlexibleHypersonicActuatorFault-v0", "actuator_rate_elevator_hard"),
 ]
 
 
