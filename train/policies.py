@@ -474,6 +474,9 @@ def _project_sources(module_name: str, seen: set[str] | None = None) -> list[Pat
     if module_name in seen:
         return []
     seen.add(module_name)
+    top = module_name.partition(".")[0]
+    if not ((ROOT / top / "__init__.py").is_file() or (ROOT / f"{top}.py").is_file()):
+        return []  # another distribution (even one installed in a venv under ROOT): finding it imports it
     spec = importlib.util.find_spec(module_name)
     if spec is None or spec.origin is None or not spec.origin.endswith(".py"):
         return []

@@ -263,21 +263,33 @@ def _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys,
     _observe_row(mr, rfr, fir, ffr, x_trim, ci, cf, inv_scales, obs[r])
 
 
-def _step_rows(live, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef, dist,
-               ci, cf, packed, lin_a, lin_b, x_trim, u_trim, inv_scales):  # fmt: skip
-    """Advance every row with ``live[r]`` by one control period (see the module docstring), in place."""
+@njit(cache=True, parallel=True)
+def step_rows(live, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef, dist,
+              ci, cf, packed, lin_a, lin_b, x_trim, u_trim, inv_scales):  # fmt: skip
+    """Advance every row with ``live[r]`` by one control period (see the module docstring), in place.
+
+    A numba ``prange`` over rows: numba's parallel lowering is faster even on one thread.
+    """
     scratch = np.empty((x.shape[0], 5, x.shape[1]))  # local: the compiler knows it aliases nothing
     for r in prange(x.shape[0]):
-        if not live[r]:
-            continue
-        _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef, dist,
-                  ci, cf, packed, lin_a, lin_b, x_trim, u_trim, inv_scales, scratch)  # fmt: skip
+        if live[r]:
+            _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef,
+                      dist, ci, cf, packed, lin_a, lin_b, x_trim, u_trim, inv_scales, scratch)  # fmt: skip
 
 
-#: The batched step: a ``prange`` over rows (numba's parallel lowering is faster even on one thread).
-step_rows = njit(cache=True, parallel=True)(_step_rows)
-#: The same step compiled without a parallel region, for one row (a single env).
-step_rows_serial = njit(cache=True)(_step_rows)
+@njit(cache=True)
+def step_rows_serial(live, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef,
+                     dist, ci, cf, packed, lin_a, lin_b, x_trim, u_trim, inv_scales):  # fmt: skip
+    """:func:`step_rows` without a parallel region (a single env): no thread pool, safe to fork after.
+
+    A separate function, not the same one compiled twice: numba's on-disk cache keys on the
+    function, not on the ``parallel`` flag.
+    """
+    scratch = np.empty((x.shape[0], 5, x.shape[1]))
+    for r in range(x.shape[0]):
+        if live[r]:
+            _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef,
+                      dist, ci, cf, packed, lin_a, lin_b, x_trim, u_trim, inv_scales, scratch)  # fmt: skip
 
 
 @njit(cache=True)

@@ -15,7 +15,7 @@ CASES = [
     ("HypersonicSensorFault-v0", "sensor_noise_h_medium"),
     ("FlexibleHypersonicSensorFault-v0", "combined_medium"),
     ("FlexibleHypersonicActuatorFault-v0", "actuator_limit_Phi_medium"),
-    ("FlexibleHypersonicActuatorFault-v0", "actuator_rate_elevator_hard"),
+    ("FlexibleHypersonicActuatorFault-v0", "actuator_rate_elevator"),
 ]
 
 

@@ -24,8 +24,7 @@ def test_runner_with_a_classical_policy_is_reproducible():
     first = evaluate(jobs, executor="serial")
     second = evaluate(jobs, executor="local", workers=2)
     assert strip(first) == strip(second)
-    r = first[0]
-    assert r["seed"] == 0
+    r = next(r for r in first if r["seed"] == 0)
     assert r["policy"] == "lqr_integral" and r["scenario"] == "nominal" and r["family"] == "nominal"
     assert not r["departed"] and 0 < r["nmae_h"] < 1 and r["package_version"] == hv_envs.__version__
     assert r["steps"] == 2000
