@@ -31,6 +31,7 @@ __all__ = ["BatchCore"]
 _REWARD_KEYS = tuple(term.key for term in RewardTerm)
 _REASONS = tuple(d.reason for d in Departure)
 _PLAN_CACHE_SIZE = 256
+_FAULT_INFO_COLUMNS = [FaultFloat.ONSET, FaultFloat.SEVERITY, FaultFloat.VALUE]
 
 
 def _config_arrays(config: TaskConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -185,8 +186,8 @@ class BatchCore:
             self._fi[r, : template.n_slots] = template.ints
             self._ff[r, : template.n_slots] = template.floats
             self._labels[:, r] = ""
-            for j, spec in enumerate(template.specs):
-                self._labels[:, r, j] = spec.target, spec.channel, spec.kind
+            for j, label in enumerate(template.labels):
+                self._labels[:, r, j] = label
             k = len(plan.times_s)
             self._sched_t[r, :k] = plan.times_s
             self._sched_t[r, k:] = np.inf
@@ -236,35 +237,26 @@ class BatchCore:
     # ----------------------------------------------------------------------------- info
 
     def row_info(self, r: int) -> dict[str, Any]:
-        """The single env's ``info`` for row ``r`` (every array fresh)."""
-        fl = self.floats[r]
-        ff = self._ff[r]
+        """The single env's ``info`` for row ``r`` (every array fresh: views of one copy)."""
+        fl = self.floats[r].copy()
         plan = self.plans[r]
-        code = int(self.ints[r, RowInt.DEPARTURE])
-        terms = self.terms[r].tolist()
+        n_slots = plan.faults.n_slots
+        drawn = self._ff[r][:n_slots, _FAULT_INFO_COLUMNS].tolist() if n_slots else ()
         return {
             "time_s": int(self.ints[r, RowInt.STEPS]) * self.config.control_dt,
             "state": self.x[r].copy(),
             "measurement": self.measured[r, self._measured_slice].copy(),
-            "command": fl[RowFloat.LEVEL_H : RowFloat.LEVEL_V + 1].copy(),
-            "reference": fl[[RowFloat.REF_H, RowFloat.REF_V]],
-            "reference_rate": fl[[RowFloat.REF_H_DOT, RowFloat.REF_V_DOT]],
-            "u_commanded": fl[RowFloat.U_CMD0 : RowFloat.U_CMD1 + 1].copy(),
-            "u_applied": fl[RowFloat.U_APP0 : RowFloat.U_APP1 + 1].copy(),
+            "command": fl[RowFloat.LEVEL_H : RowFloat.LEVEL_V + 1],
+            "reference": fl[RowFloat.REF_H : RowFloat.REF_V + 1 : 2],
+            "reference_rate": fl[RowFloat.REF_H_DOT : RowFloat.REF_V_DOT + 1 : 2],
+            "u_commanded": fl[RowFloat.U_CMD0 : RowFloat.U_CMD1 + 1],
+            "u_applied": fl[RowFloat.U_APP0 : RowFloat.U_APP1 + 1],
             "faults": [
-                {
-                    "target": spec.target,
-                    "channel": spec.channel,
-                    "kind": spec.kind,
-                    "onset_s": float(ff[j, FaultFloat.ONSET]),
-                    "active": bool(ff[j, FaultFloat.SEVERITY] > 0.0),
-                    "severity": float(ff[j, FaultFloat.SEVERITY]),
-                    "value": float(ff[j, FaultFloat.VALUE]),
-                }
-                for j, spec in enumerate(plan.faults.specs)
+                {"target": t, "channel": c, "kind": k, "onset_s": onset, "active": s > 0.0, "severity": s, "value": v}
+                for (t, c, k), (onset, s, v) in zip(plan.faults.labels, drawn, strict=True)
             ],
-            "reward_terms": dict(zip(_REWARD_KEYS, terms, strict=True)),
-            "termination": _REASONS[code],
+            "reward_terms": dict(zip(_REWARD_KEYS, self.terms[r].tolist(), strict=True)),
+            "termination": _REASONS[self.ints[r, RowInt.DEPARTURE]],
         }
 
     def fault_arrays(self) -> dict[str, np.ndarray]:
@@ -290,8 +282,8 @@ class BatchCore:
             "state": self.x.copy(),
             "measurement": self.measured[:, self._measured_slice].copy(),
             "command": fl[:, RowFloat.LEVEL_H : RowFloat.LEVEL_V + 1].copy(),
-            "reference": fl[:, [RowFloat.REF_H, RowFloat.REF_V]],
-            "reference_rate": fl[:, [RowFloat.REF_H_DOT, RowFloat.REF_V_DOT]],
+            "reference": fl[:, RowFloat.REF_H : RowFloat.REF_V + 1 : 2].copy(),
+            "reference_rate": fl[:, RowFloat.REF_H_DOT : RowFloat.REF_V_DOT + 1 : 2].copy(),
             "u_commanded": fl[:, RowFloat.U_CMD0 : RowFloat.U_CMD1 + 1].copy(),
             "u_applied": fl[:, RowFloat.U_APP0 : RowFloat.U_APP1 + 1].copy(),
             "faults": self.fault_arrays(),

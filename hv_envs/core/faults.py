@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from enum import IntEnum
 
 import numpy as np
@@ -139,6 +140,11 @@ class FaultTemplate:
     def n_slots(self) -> int:
         """Number of slots ``F``."""
         return len(self.specs)
+
+    @cached_property
+    def labels(self) -> tuple[tuple[str, str, str], ...]:
+        """``(target, channel, kind)`` of each slot."""
+        return tuple((s.target, s.channel, s.kind) for s in self.specs)
 
 
 def build_template(

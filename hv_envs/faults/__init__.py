@@ -1,6 +1,9 @@
-"""Sensor and actuator faults: plain-data specs, runtime objects, named scenarios."""
+"""Sensor and actuator faults as plain data: specs and named scenarios.
 
-from hv_envs.faults.library import FAULT_TYPES, Fault, build_fault
+The runtime (how each kind corrupts a signal, step by step) is one compiled table in
+:mod:`hv_envs.core.faults`, shared by the single and the vector env.
+"""
+
 from hv_envs.faults.scenarios import (
     HELD_OUT_COMMAND,
     SCENARIOS,
@@ -15,7 +18,6 @@ from hv_envs.faults.spec import ACTUATOR_CHANNELS, FAULT_KINDS, NO_RAMP_KINDS, S
 __all__ = [
     "ACTUATOR_CHANNELS",
     "FAULT_KINDS",
-    "FAULT_TYPES",
     "HELD_OUT_COMMAND",
     "NO_RAMP_KINDS",
     "SCENARIOS",
@@ -23,9 +25,7 @@ __all__ = [
     "SEED001_COMMAND",
     "SENSOR_CHANNELS",
     "SEVERITIES",
-    "Fault",
     "FaultSpec",
     "Scenario",
-    "build_fault",
     "get_scenario",
 ]

@@ -76,7 +76,7 @@ class FaultSpec:
     kind : str
         Sensor: ``gain``, ``bias``, ``drift``, ``frozen``, ``noise``. Actuator: ``gain``,
         ``bias``, ``stuck``, ``stuck_offset``, ``limit``, ``rate_limit``. Units of the magnitude
-        are listed in :data:`FAULT_KINDS`; the formulas in :mod:`hv_envs.faults.library`.
+        are listed in :data:`FAULT_KINDS`; the formulas in :mod:`hv_envs.core.faults`.
     magnitude : float or None
         Fixed fault size. Exactly one of ``magnitude`` and ``bounds`` is given for kinds that
         take a size; neither for ``frozen`` and ``stuck``.
