@@ -6,7 +6,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: test bench lint install leaderboard reproduce
+.PHONY: test bench lint install leaderboard reproduce wheel
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -26,11 +26,17 @@ leaderboard: $(STAMP)
 reproduce: $(STAMP)
 	$(PY) -m train.reproduce all
 
+# A wheel with the rl-zoo hyper-parameters and the zoo agents as package data (into dist/).
+# Install it after torch==2.13.0: pip install torch==2.13.0 && pip install "dist/<wheel>[train,baselines,plot]"
+wheel: $(STAMP)
+	$(PY) -m pip wheel --no-deps --no-build-isolation -w dist .
+
 bench: $(STAMP)
 	$(PY) benchmarks/step_throughput.py
 	$(PY) benchmarks/vector_throughput.py
 	$(PY) benchmarks/synthesis_time.py
 	$(PY) benchmarks/leaderboard_time.py
+	$(PY) benchmarks/render_fps.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
