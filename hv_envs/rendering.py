@@ -21,6 +21,7 @@ FAULT_ONSET_COLOR = "#e6007e"
 #: How a measured (possibly faulty) signal is drawn beside the true one.
 MEASURED_STYLE = {"color": "0.45", "lw": 0.9, "ls": "-", "alpha": 0.9}
 _TRUE_COLOR, _REFERENCE_COLOR = "tab:blue", "k"
+_MAX_POINTS = 800
 
 
 def _matplotlib() -> tuple[Any, Any]:
@@ -153,8 +154,9 @@ class StripChart:
             low, high = ax.get_ylim()
             lo, hi = float(values.min()), float(values.max())
             if lo < low or hi > high:
-                span = max(hi - lo, 1e-9)
-                ax.set_ylim(min(low, lo - 0.25 * span), max(high, hi + 0.25 * span))
+                # room for the signal to double before the next full redraw (log-many redraws per episode)
+                span = max(hi - lo, high - low)
+                ax.set_ylim(min(low, lo - 0.5 * span), max(high, hi + 0.5 * span))
                 changed = True
         return changed
 
@@ -165,7 +167,11 @@ class StripChart:
         -------
         ndarray, shape (H, W, 3), uint8
         """
+        # at most about two points per horizontal pixel (a 100 s episode has 2000 steps), the latest always drawn
         data = self._data[: self._n]
+        stride = self._n // _MAX_POINTS
+        if stride > 1:
+            data = np.concatenate([data[::stride], data[-1:]])
         for line, _, column in self._lines:
             line.set_data(data[:, 0], data[:, column])
         canvas = self._canvas
