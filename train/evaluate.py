@@ -9,13 +9,14 @@ interrupted and resumed.
 
 from __future__ import annotations
 
-import inspect
+import contextlib
 import json
 import multiprocessing
 import os
 import queue
 import signal
 import subprocess
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import asdict, dataclass, field
@@ -217,7 +218,10 @@ def _run_local(jobs: list[Job], workers: int, trace_every: int) -> Iterator[dict
         return
     finished: queue.SimpleQueue = queue.SimpleQueue()  # records, or a job's exception
     queued = iter(jobs)
-    with multiprocessing.get_context().Pool(workers, initializer=_worker_init) as pool:
+    with (
+        _ctrl_c_deferred() as interrupted,
+        multiprocessing.get_context().Pool(workers, initializer=_worker_init) as pool,
+    ):
 
         def submit() -> int:
             job = next(queued, None)
@@ -227,19 +231,50 @@ def _run_local(jobs: list[Job], workers: int, trace_every: int) -> Iterator[dict
             return 1
 
         in_flight = sum(submit() for _ in range(workers))
-        try:
-            while in_flight:
-                result = finished.get()
-                in_flight -= 1
-                if isinstance(result, BaseException):
-                    raise result
+        while in_flight and not interrupted.is_set():
+            try:
+                result = finished.get(timeout=_POLL_S)
+            except queue.Empty:
+                continue
+            in_flight -= 1
+            if isinstance(result, BaseException):
+                raise result
+            if not interrupted.is_set():
                 in_flight += submit()
-                yield result
-        except KeyboardInterrupt:
+            yield result
+        if interrupted.is_set():
             yield from _in_transit(finished, in_flight)
-            raise
+            raise KeyboardInterrupt
 
 
+@contextlib.contextmanager
+def _ctrl_c_deferred() -> Iterator[threading.Event]:
+    """Turn the first Ctrl-C into an event the executor checks between records (a second one raises at once).
+
+    A ``KeyboardInterrupt`` raised at an arbitrary bytecode could drop a record taken from the
+    queue but not yet delivered, or cut a line being written to a store; the event is checked
+    only between records. Outside the main thread (where Python delivers signals) nothing changes.
+    """
+    interrupted = threading.Event()
+
+    def on_sigint(signum: int, frame: Any) -> None:
+        if interrupted.is_set():
+            raise KeyboardInterrupt
+        interrupted.set()
+
+    try:
+        previous = signal.signal(signal.SIGINT, on_sigint)
+    except ValueError:  # not the main thread
+        yield interrupted
+        return
+    try:
+        yield interrupted
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+#: How often the executor looks at the Ctrl-C event while waiting for a record (s).
+_POLL_S = 0.05
 #: After Ctrl-C, how long to wait for a result already on its way from a worker (s).
 _IN_TRANSIT_S = 0.2
 
@@ -308,32 +343,9 @@ def evaluate(
     else:
         n = 1 if executor == "serial" else (workers or os.cpu_count() or 1)
         stream = _run_local(jobs, n, trace_every)
-    records: list[dict[str, Any]] = []
-
-    def deliver(record: dict[str, Any]) -> None:
+    records = []
+    for record in stream:
         records.append(record)
         if on_record is not None:
             on_record(record)
-
-    try:
-        for record in stream:
-            deliver(record)
-    except KeyboardInterrupt as interrupt:
-        _deliver_finished(stream, interrupt, deliver)
-        raise
     return sorted(records, key=lambda r: r["key"])
-
-
-def _deliver_finished(
-    stream: Iterator[dict[str, Any]], interrupt: KeyboardInterrupt, deliver: Callable[[dict[str, Any]], None]
-) -> None:
-    """Ctrl-C came while a record was being delivered: let the stream hand over what has finished."""
-    if inspect.getgeneratorstate(stream) != inspect.GEN_SUSPENDED:  # the stream itself was interrupted
-        return
-    try:
-        record = stream.throw(interrupt)
-        while True:
-            deliver(record)
-            record = next(stream)
-    except (KeyboardInterrupt, StopIteration):
-        return

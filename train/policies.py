@@ -17,11 +17,11 @@ import importlib
 import json
 import zipfile
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 __all__ = [
     "BUILTIN",
@@ -29,10 +29,10 @@ __all__ = [
     "AgentRun",
     "PolicySpec",
     "ZooAgent",
-    "check_observation_space",
-    "read_agent_run",
     "build_policy",
+    "check_observation_space",
     "policy_spec",
+    "read_agent_run",
     "zoo_specs",
 ]
 
@@ -214,21 +214,30 @@ class AgentRun:
     clip_obs: float = 10.0
 
 
-class _RlZooLoader(yaml.SafeLoader):
-    """rl-zoo3 dumps its ``config.yml``/``args.yml`` as ``OrderedDict``s; read those as dicts, nothing else unsafe."""
+@cache
+def _rl_zoo_loader() -> type:
+    """A ``yaml.SafeLoader`` that also reads rl-zoo3's ``OrderedDict`` dumps (``config.yml``, ``args.yml``) as dicts.
 
+    Every other Python tag stays refused, as in ``yaml.safe_load``.
+    """
+    import yaml
 
-def _ordered_dict(loader: yaml.SafeLoader, node: yaml.Node) -> dict[str, Any]:
-    (pairs,) = loader.construct_sequence(node, deep=True)
-    return {key: value for key, value in pairs}
+    class RlZooLoader(yaml.SafeLoader):
+        pass
 
+    def ordered_dict(loader: yaml.SafeLoader, node: yaml.Node) -> dict[str, Any]:
+        (pairs,) = loader.construct_sequence(node, deep=True)
+        return {key: value for key, value in pairs}
 
-_RlZooLoader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict", _ordered_dict)
+    RlZooLoader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict", ordered_dict)
+    return RlZooLoader
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
+    import yaml
+
     try:
-        return yaml.load(path.read_text(), Loader=_RlZooLoader) or {}  # noqa: S506  (a SafeLoader subclass)
+        return yaml.load(path.read_text(), Loader=_rl_zoo_loader()) or {}  # noqa: S506  (a SafeLoader subclass)
     except yaml.YAMLError as err:
         raise ValueError(f"{path}: not a readable rl-zoo3 yml file ({err})") from None
 

@@ -73,7 +73,7 @@ def test_sb3_cli_help_prog_and_progress_bar_pair(capsys):
 # ------------------------------------------------------------------ the executor (train.evaluate)
 
 _INTERRUPTED_RUN = """
-import json, sys
+import json, sys, time
 from pathlib import Path
 import train.evaluate as ev
 
@@ -81,14 +81,14 @@ out = Path(sys.argv[1])
 fly = ev.run_job
 
 
-def marked(job, trace_every=0):  # runs in the workers (fork): marks each episode that finished
+def marked(job, trace_every=0):  # runs in the workers (fork): marks when each episode finished
     record = fly(job, trace_every)
-    (out / f"finished_{job['seed']}").touch()
+    (out / f"finished_{job['seed']}").write_text(repr(time.time()))
     return record
 
 
 ev.run_job = marked
-jobs = [ev.Job("lqr_integral", "HypersonicSensorFault-v0", "nominal", s, {"observation": "full", "episode_s": 4.0})
+jobs = [ev.Job("tests.train.test_evaluate:user_factory", "HypersonicSensorFault-v0", "nominal", s, {"episode_s": 4.0})
         for s in range(400)]
 store = (out / "records.jsonl").open("a")
 try:
@@ -115,14 +115,17 @@ def test_ctrl_c_stops_the_local_executor_at_once_and_keeps_every_finished_episod
     while not (store.is_file() and len(store.read_text().splitlines()) >= 6):
         assert proc.poll() is None and time.monotonic() < deadline, "the run ended before it was interrupted"
         time.sleep(0.05)
-    sent = time.monotonic()
+    sent, sent_wall = time.monotonic(), time.time()
     os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the parent and its workers
     assert proc.wait(timeout=30) == 130
     stopped_s = time.monotonic() - sent
-    recorded = {int(line) for line in store.read_text().splitlines()}
-    finished = {int(p.name.removeprefix("finished_")) for p in tmp_path.glob("finished_*")}
+    recorded = [int(line) for line in store.read_text().splitlines()]
+    finished_at = {int(p.name.removeprefix("finished_")): float(p.read_text()) for p in tmp_path.glob("finished_*")}
+    before_ctrl_c = {seed for seed, when in finished_at.items() if when < sent_wall}
     assert stopped_s < 2.0, f"stopped {stopped_s:.2f} s after SIGINT"
-    assert recorded == finished, f"finished but not recorded: {sorted(finished - recorded)}"
+    assert before_ctrl_c <= set(recorded), f"finished but not recorded: {sorted(before_ctrl_c - set(recorded))}"
+    assert set(recorded) <= set(finished_at) and len(recorded) == len(set(recorded))  # each once, none invented
+    assert len(set(recorded) - before_ctrl_c) <= 2  # no episode started after Ctrl-C: at most one per worker
     assert len(recorded) < 400
 
 
