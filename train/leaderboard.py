@@ -463,6 +463,17 @@ def run(
     return records
 
 
+def _worker_count(text: str) -> int:
+    """``--workers``: an integer >= 1 (the rule of :func:`train.evaluate.evaluate`, checked at parse time)."""
+    try:
+        workers = int(text)
+    except ValueError:
+        workers = None
+    if workers is None or workers < 1:
+        raise argparse.ArgumentTypeError(f"workers={text!r} is not allowed; allowed: an integer >= 1")
+    return workers
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command line of ``python -m train.leaderboard`` (every flag documented)."""
     parser = argparse.ArgumentParser(
@@ -483,7 +494,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--executor", default="local", choices=["local", "ray", "serial"], help="where episodes run (default: local)"
     )
     parser.add_argument(
-        "--workers", type=int, default=None, help="local worker processes, >= 1 (default: the number of CPUs)"
+        "--workers", type=_worker_count, default=None, help="local worker processes, >= 1 (default: the number of CPUs)"
     )
     parser.add_argument("--fresh", action="store_true", help="ignore episodes recorded by an earlier run")
     parser.add_argument(

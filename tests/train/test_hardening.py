@@ -441,3 +441,21 @@ def test_plots_show_measured_beside_true_fault_onset_departures_and_label_every_
     assert all(ax.get_xlabel() == "fault severity tier" for ax in severity.axes)
     assert "10 = departure" in severity.axes[0].get_ylabel()
     assert tracking.axes[-1].get_xlabel() == "time (s)"
+
+
+def test_leaderboard_cli_refuses_bad_worker_counts_and_reports_ctrl_c(monkeypatch, capsys):
+    from train import leaderboard
+
+    for bad in ("-3", "0", "two"):
+        with pytest.raises(SystemExit):
+            leaderboard.build_parser().parse_args(["--workers", bad])
+        assert f"workers='{bad}' is not allowed" in capsys.readouterr().err
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(leaderboard, "run", interrupted)
+    with pytest.raises(SystemExit) as exit_info:
+        leaderboard.main(["--suite", "smoke", "--policy", "lqr_integral"])
+    assert exit_info.value.code == 130
+    assert "every finished episode is in the store; run the same command again" in capsys.readouterr().out
