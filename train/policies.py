@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import re
 import zipfile
 from dataclasses import dataclass, field
 from functools import cache
@@ -281,9 +282,15 @@ def _normalization_from_vecnormalize(path: Path) -> dict[str, Any]:
 
 
 def _normalization(directories: list[Path], model_path: Path) -> dict[str, Any]:
-    """JSON statistics first (no unpickling), then ``vecnormalize.pkl``; a checkpoint's own statistics first."""
-    steps = model_path.stem.removeprefix("model_").removesuffix("_steps")
-    candidates = [model_path.with_name(f"model_vecnormalize_{steps}_steps.pkl")] if steps.isdigit() else []
+    """A checkpoint's own statistics first, then JSON statistics (no unpickling), then ``vecnormalize.pkl``.
+
+    SB3's ``CheckpointCallback`` names a checkpoint ``<prefix>_<N>_steps.zip`` and its statistics
+    ``<prefix>_vecnormalize_<N>_steps.pkl`` (``model_`` in our runs, ``rl_model_`` in rl-zoo3's).
+    """
+    checkpoint = re.fullmatch(r"(.+)_(\d+)_steps", model_path.stem)
+    candidates = []
+    if checkpoint is not None:
+        candidates.append(model_path.with_name(f"{checkpoint[1]}_vecnormalize_{checkpoint[2]}_steps.pkl"))
     candidates += [d / name for d in directories for name in ("obs_normalization.json", "vecnormalize.pkl")]
     for path in candidates:
         if path.suffix == ".json" and path.is_file():

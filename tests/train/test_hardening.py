@@ -3,6 +3,7 @@
 import contextlib
 import io
 import json
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -206,7 +207,10 @@ def test_our_own_run_flies_with_its_env_kwargs_and_normalization(our_run, capsys
     record = run_job(Job(spec.name, ENV_ID, "nominal", 0, {**spec.env_kwargs, "episode_s": 2.0}))
     assert record["steps"] >= 1
     checkpoint = read_agent_run(our_run / "checkpoints" / "model_128_steps.zip")  # a checkpoint: its own statistics
-    assert checkpoint.env_kwargs == AGENT_KWARGS and checkpoint.obs_mean is not None
+    with (our_run / "checkpoints" / "model_vecnormalize_128_steps.pkl").open("rb") as handle:
+        own = pickle.load(handle).obs_rms.mean
+    assert checkpoint.env_kwargs == AGENT_KWARGS
+    np.testing.assert_array_equal(checkpoint.obs_mean, own)
 
 
 def test_training_prints_the_tensorboard_directory(our_run):
