@@ -19,6 +19,7 @@ import argparse
 import csv
 import json
 import math
+import textwrap
 import time
 from collections import defaultdict
 from dataclasses import dataclass
@@ -256,13 +257,14 @@ def _tracking_plot(sel: list[dict[str, Any]], title: str, path: Path) -> None:
     handles = [Line2D([], [], color="k", ls="--", lw=1, label="reference")]
     onsets: set[float] = set()
     any_measured = any_departed = False
+    longest = max(sel, key=lambda r: len(r["trace"]["t"]))["trace"]  # a departed flight cuts its reference short
+    for j, ax in enumerate(axes):
+        ax.plot(longest["t"], np.array(longest["y_ref"])[:, j], "k--", lw=1)
     for i, r in enumerate(sorted(sel, key=lambda r: r["policy"])):
         tr, color = r["trace"], colors[i % len(colors)]
         t, y, ref = np.array(tr["t"]), np.array(tr["y"]), np.array(tr["y_ref"])
         measured = np.array(tr.get("y_measured", tr["y"]))
         for j, ax in enumerate(axes):
-            if i == 0:
-                ax.plot(t, ref[:, j], "k--", lw=1)
             ax.plot(t, _clip_to_view(y[:, j], ref[:, j]), color=color, lw=1.1)
             if not np.allclose(measured[:, j], y[:, j]):
                 ax.plot(t, _clip_to_view(measured[:, j], ref[:, j]), color=color, lw=0.9, ls=":")
@@ -270,9 +272,8 @@ def _tracking_plot(sel: list[dict[str, Any]], title: str, path: Path) -> None:
             if r["departed"]:
                 ax.plot(t[-1], _clip_to_view(y[-1:, j], ref[:, j])[0], "x", color=color, ms=8, mew=2)
                 any_departed = True
-        handles.append(
-            Line2D([], [], color=color, lw=1.1, label=r["policy"] + (" (departed)" if r["departed"] else ""))
-        )
+        label = textwrap.fill(r["policy"] + (" (departed)" if r["departed"] else ""), 40)  # a .zip path is long
+        handles.append(Line2D([], [], color=color, lw=1.1, label=label))
         onsets.update(tr["fault_onsets"])
     for onset in sorted(onsets):
         for ax in axes:
@@ -287,7 +288,7 @@ def _tracking_plot(sel: list[dict[str, Any]], title: str, path: Path) -> None:
     axes[0].set_ylabel("Δh from trim (ft)")
     axes[1].set_ylabel("ΔV from trim (ft/s)")
     axes[1].set_xlabel("time (s)")
-    axes[0].set_title(title)
+    fig.suptitle(title, fontsize=10)
     fig.legend(handles=handles, loc="outside right upper", fontsize=7)  # beside the axes, never on the data
     fig.savefig(path, dpi=80)
     plt.close(fig)
@@ -309,7 +310,7 @@ def _severity_plot(records: list[dict[str, Any]], vehicle: str, bases: list[str]
                     if r["vehicle"] == vehicle and r["policy"] == policy and r["scenario"] == f"{base}_{tier}"
                 ]
                 means.append(np.mean(sc) if sc else np.nan)
-            ax.plot(tiers, means, marker="o", label=policy)
+            ax.plot(tiers, means, marker="o", label=textwrap.fill(policy, 40))
         ax.axhline(DEPARTURE_SCORE, color="k", ls="--", lw=0.8, label=f"departure (score {DEPARTURE_SCORE:g})")
         ax.set_yscale("log")
         ax.set_title(base, fontsize=9)
