@@ -10,6 +10,7 @@ interrupted and resumed.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import multiprocessing
 import os
@@ -30,11 +31,19 @@ import numpy as np
 import hv_envs
 from hv_envs.faults import get_scenario
 from hv_envs.metrics import EpisodeLog, episode_metrics
+from hv_envs.models.atmosphere import dynamic_pressure
 from hv_envs.models.crm import RigidState
 
 __all__ = ["Job", "evaluate", "git_revision", "run_episode", "run_job"]
 
 EXECUTORS = ("local", "ray", "serial")
+
+
+@cache
+def _policy_content(policy: str) -> str:
+    from train.policies import policy_content_hash
+
+    return policy_content_hash(policy)
 
 
 @dataclass(frozen=True)
@@ -48,9 +57,27 @@ class Job:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
 
     @property
+    def identity(self) -> dict[str, Any]:
+        """What the episode depends on: the policy's CONTENT, the env configuration, the seed, the package version.
+
+        The policy enters by :func:`train.policies.policy_content_hash` (weights file, or factory
+        source, design parameters and the project code it imports), never by its name alone; the
+        scenario by its full definition, so a redefined scenario of the same name is a new episode.
+        """
+        return {
+            "policy_content": _policy_content(self.policy),
+            "env_id": self.env_id,
+            "env_kwargs": self.env_kwargs,
+            "scenario": get_scenario(self.scenario).to_dict(),
+            "seed": self.seed,
+            "package_version": hv_envs.__version__,
+        }
+
+    @property
     def key(self) -> str:
-        """Identity of the job in a results file."""
-        return json.dumps([self.policy, self.env_id, self.scenario, self.seed, self.env_kwargs], sort_keys=True)
+        """Identity of the job in a results file: a digest of :attr:`identity` (the same content, the same key)."""
+        text = json.dumps(self.identity, sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
 def _git(*args: str) -> str:
@@ -79,6 +106,7 @@ def run_episode(
     base = env.unwrapped
     obs, info = env.reset(seed=seed, options=options)
     trim = base.trim_point.x
+    params = base.vehicle.params
     outputs = list(base.vehicle.output_states)
     rows: dict[str, list[Any]] = {k: [] for k in ("t", "y", "y_meas", "ref", "cmd", "a", "alpha", "qbar", "u")}
     # info["measurement"] holds h, V ("outputs") or every state ("full"), in state order
@@ -97,7 +125,9 @@ def run_episode(
         rows["cmd"].append(info["command"])
         rows["a"].append(action)
         rows["alpha"].append(x[RigidState.ALPHA] - trim[RigidState.ALPHA])
-        rows["qbar"].append(base._q_bar(x) if np.all(np.isfinite(x)) else np.nan)
+        rows["qbar"].append(
+            float(dynamic_pressure(x[RigidState.H], x[RigidState.V], params)) if np.all(np.isfinite(x)) else np.nan
+        )
         rows["u"].append(info["u_applied"])
         if terminated or truncated:
             break
@@ -112,7 +142,8 @@ def run_episode(
         dt=base.control_dt,
         terminated=bool(terminated),
         termination=info["termination"],
-        fault_onsets=[f.onset_s for f in base.scenario.faults],
+        # the runtime onset (drawn per episode where the spec has onset_range_s), one per expanded fault
+        fault_onsets=[f["onset_s"] for f in info["faults"]],
     )
     trace: dict[str, Any] = {}
     if trace_every:
