@@ -20,13 +20,14 @@ import importlib
 import importlib.util
 import inspect
 import json
+import re
 import zipfile
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 __all__ = [
     "BUILTIN",
@@ -38,8 +39,8 @@ __all__ = [
     "build_policy",
     "check_observation_space",
     "policy_content_hash",
-    "read_agent_run",
     "policy_spec",
+    "read_agent_run",
     "zoo_specs",
 ]
 
@@ -257,21 +258,30 @@ class AgentRun:
     clip_obs: float = 10.0
 
 
-class _RlZooLoader(yaml.SafeLoader):
-    """rl-zoo3 dumps its ``config.yml``/``args.yml`` as ``OrderedDict``s; read those as dicts, nothing else unsafe."""
+@cache
+def _rl_zoo_loader() -> type:
+    """A ``yaml.SafeLoader`` that also reads rl-zoo3's ``OrderedDict`` dumps (``config.yml``, ``args.yml``) as dicts.
 
+    Every other Python tag stays refused, as in ``yaml.safe_load``.
+    """
+    import yaml
 
-def _ordered_dict(loader: yaml.SafeLoader, node: yaml.Node) -> dict[str, Any]:
-    (pairs,) = loader.construct_sequence(node, deep=True)
-    return {key: value for key, value in pairs}
+    class RlZooLoader(yaml.SafeLoader):
+        pass
 
+    def ordered_dict(loader: yaml.SafeLoader, node: yaml.Node) -> dict[str, Any]:
+        (pairs,) = loader.construct_sequence(node, deep=True)
+        return {key: value for key, value in pairs}
 
-_RlZooLoader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict", _ordered_dict)
+    RlZooLoader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict", ordered_dict)
+    return RlZooLoader
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
+    import yaml
+
     try:
-        return yaml.load(path.read_text(), Loader=_RlZooLoader) or {}  # noqa: S506  (a SafeLoader subclass)
+        return yaml.load(path.read_text(), Loader=_rl_zoo_loader()) or {}  # noqa: S506  (a SafeLoader subclass)
     except yaml.YAMLError as err:
         raise ValueError(f"{path}: not a readable rl-zoo3 yml file ({err})") from None
 
@@ -315,9 +325,15 @@ def _normalization_from_vecnormalize(path: Path) -> dict[str, Any]:
 
 
 def _normalization(directories: list[Path], model_path: Path) -> dict[str, Any]:
-    """JSON statistics first (no unpickling), then ``vecnormalize.pkl``; a checkpoint's own statistics first."""
-    steps = model_path.stem.removeprefix("model_").removesuffix("_steps")
-    candidates = [model_path.with_name(f"model_vecnormalize_{steps}_steps.pkl")] if steps.isdigit() else []
+    """A checkpoint's own statistics first, then JSON statistics (no unpickling), then ``vecnormalize.pkl``.
+
+    SB3's ``CheckpointCallback`` names a checkpoint ``<prefix>_<N>_steps.zip`` and its statistics
+    ``<prefix>_vecnormalize_<N>_steps.pkl`` (``model_`` in our runs, ``rl_model_`` in rl-zoo3's).
+    """
+    checkpoint = re.fullmatch(r"(.+)_(\d+)_steps", model_path.stem)
+    candidates = []
+    if checkpoint is not None:
+        candidates.append(model_path.with_name(f"{checkpoint[1]}_vecnormalize_{checkpoint[2]}_steps.pkl"))
     candidates += [d / name for d in directories for name in ("obs_normalization.json", "vecnormalize.pkl")]
     for path in candidates:
         if path.suffix == ".json" and path.is_file():
