@@ -38,6 +38,7 @@ __all__ = ["TrainArgs", "main", "make_vec_env", "parse_hyperparameter", "train",
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ALGOS = ("ppo", "sac", "td3")
 # validation scenarios, never flown by the leaderboard: checkpoints are not chosen on the test set
+VEC_ENVS = ("batched", "dummy")
 HELD_OUT_EVAL = ("validation_sensor_bias_h", "validation_actuator_gain")
 
 
@@ -67,6 +68,8 @@ class TrainArgs:
     """Checkpoint every this many steps."""
     progress_bar: bool = True
     """Show a progress bar."""
+    vec_env: str = "batched"
+    """Training envs: "batched" (the vector env) or "dummy" (a DummyVecEnv of single envs)."""
 
 
 def _target(env_id: str) -> str:
@@ -172,24 +175,32 @@ def _wrappers(spec: list[dict[str, dict[str, Any]]] | None) -> list[tuple[type, 
     return out
 
 
-def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict[str, Any], wrappers: list):
+def make_vec_env(
+    env_id: str, n_envs: int, seed: int, env_kwargs: dict[str, Any], wrappers: list, batched: bool = True
+) -> Any:
     """``n_envs`` training envs, env ``i`` seeded ``seed + i``.
 
-    Without wrappers: the batched vector env through the SB3 adapter
-    (:func:`train.vec_env.make_sb3_vec_env`; 2x faster rollouts at N = 16). With an rl-zoo
-    ``env_wrapper`` list (the default training distribution draws a different fault set per
-    episode, which the batched env cannot do per vehicle): a ``DummyVecEnv`` of
-    ``gym.make(env_id, **env_kwargs)``, then ``Monitor``, then the wrappers (as rl-zoo orders them).
+    Batched (default): the vector env through the SB3 adapter
+    (:func:`train.vec_env.make_sb3_vec_env`), with rl-zoo's
+    :class:`~train.training_env.TrainingDistribution` wrapper turned into the vector env's
+    ``episode_sampler`` (the same rule, drawn per vehicle). Any other wrapper, or
+    ``batched=False``: a ``DummyVecEnv`` of ``gym.make(env_id, **env_kwargs)``, then
+    ``Monitor``, then the wrappers (as rl-zoo orders them).
     """
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    if not wrappers:
+    from train.training_env import TrainingDistribution, TrainingSampler
+
+    others = [(cls, kwargs) for cls, kwargs in wrappers if cls is not TrainingDistribution]
+    if batched and not others:
         from train.vec_env import make_sb3_vec_env
 
-        batched = make_sb3_vec_env(env_id, n_envs, **env_kwargs)
-        batched.seed(seed)
-        return batched
+        samplers = [TrainingSampler(**kwargs) for cls, kwargs in wrappers if cls is TrainingDistribution]
+        kwargs = {**env_kwargs, "episode_sampler": samplers[-1]} if samplers else env_kwargs
+        vec = make_sb3_vec_env(env_id, n_envs, **kwargs)
+        vec.seed(seed)
+        return vec
 
     def factory(rank: int):
         def make() -> gym.Env:
@@ -247,7 +258,9 @@ def train(args: TrainArgs) -> Path:
 
     set_random_seed(args.seed)
     torch.set_num_threads(1)
-    venv = make_vec_env(args.env, n_envs, args.seed, env_kwargs, wrappers)
+    if args.vec_env not in VEC_ENVS:
+        raise ValueError(f"vec_env={args.vec_env!r} is not allowed; allowed: {VEC_ENVS}")
+    venv = make_vec_env(args.env, n_envs, args.seed, env_kwargs, wrappers, batched=args.vec_env == "batched")
     normalize_kwargs = normalize if isinstance(normalize, dict) else ({} if normalize else None)
     checkpoints = sorted(out.glob("checkpoints/model_*_steps.zip"), key=lambda p: int(p.stem.split("_")[-2]))
     cls = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[args.algo]
@@ -412,6 +425,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=defaults.progress_bar,
         help="show a progress bar, needs tqdm and rich (default: on)",
     )
+    parser.add_argument(
+        "--vec-env",
+        default=defaults.vec_env,
+        choices=VEC_ENVS,
+        help="training envs: the batched vector env or a DummyVecEnv of single envs (default: %(default)s)",
+    )
     return parser
 
 
@@ -431,6 +450,7 @@ def main(argv: list[str] | None = None) -> None:
             a.eval_freq,
             a.checkpoint_freq,
             a.progress_bar,
+            a.vec_env,
         )
     )
     print(f"saved to {out}")

@@ -128,7 +128,7 @@ def test_hyperparams_cover_every_id():
         train(TrainArgs(algo="a2c"))
 
 
-def test_training_without_wrappers_uses_the_batched_env(tmp_path, monkeypatch):
+def test_training_on_the_default_distribution_uses_the_batched_env(tmp_path, monkeypatch):
     import train.sb3 as sb3_module
     from train.vec_env import HypersonicSB3VecEnv
 
@@ -137,7 +137,7 @@ def test_training_without_wrappers_uses_the_batched_env(tmp_path, monkeypatch):
         sb3_module,
         "load_hyperparams",
         lambda args: {
-            **{k: v for k, v in original(args).items() if k != "env_wrapper"},
+            **original(args),  # with ppo.yml's TrainingDistribution: the batched env's episode sampler
             "n_steps": 32,
             "batch_size": 32,
             "n_epochs": 1,
@@ -146,10 +146,28 @@ def test_training_without_wrappers_uses_the_batched_env(tmp_path, monkeypatch):
     )
     seen = []
     make = sb3_module.make_vec_env
-    monkeypatch.setattr(sb3_module, "make_vec_env", lambda *a: seen.append(make(*a)) or seen[-1])
+    monkeypatch.setattr(sb3_module, "make_vec_env", lambda *a, **kw: seen.append(make(*a, **kw)) or seen[-1])
     args = TrainArgs(
         "ppo", "HypersonicSensorFault-v0", 256, 0, out=str(tmp_path / "run"), eval_freq=0, progress_bar=False
     )
     train(args)
     assert isinstance(seen[0], HypersonicSB3VecEnv)
     assert json.loads((tmp_path / "run" / "config.json").read_text())["num_timesteps"] >= 256
+
+
+def test_training_distribution_runs_batched_with_the_same_sampler():
+    from train.sb3 import make_vec_env
+    from train.training_env import TrainingDistribution, TrainingSampler
+    from train.vec_env import HypersonicSB3VecEnv
+
+    wrappers = [(TrainingDistribution, {"target": "actuator", "episode_s": 1.0})]
+    batched = make_vec_env("HypersonicActuatorFault-v0", 4, 0, {}, wrappers)
+    assert isinstance(batched, HypersonicSB3VecEnv)
+    sampler = batched.venv.episode_sampler
+    assert isinstance(sampler, TrainingSampler) and (sampler.target, sampler.episode_s) == ("actuator", 1.0)
+    batched.reset()
+    kinds = {tuple(row) for row in batched.venv.core.fault_arrays()["kind"]}
+    dummy = make_vec_env("HypersonicActuatorFault-v0", 4, 0, {}, wrappers, batched=False)
+    assert type(dummy).__name__ == "DummyVecEnv"
+    assert all(env.unwrapped.episode_sampler.target == "actuator" for env in dummy.envs)
+    assert kinds <= {("", ""), ("gain", "gain")}

@@ -1,17 +1,21 @@
 # rl-zoo hyper-parameters, keyed by env id. Used by `python -m train.sb3` and by
 # `python -m rl_zoo3.train --algo ppo --env <id> --gym-packages hv_envs -conf train/hyperparams/ppo.yml
 #  --env-kwargs observation:"'full'" include_last_action:True` (see env_kwargs.yml).
+# Rollouts of 16 x 256 = 4096 steps in 4 minibatches of 1024 (10 epochs): the batched-env recipe
+# (many envs, few large minibatches) that keeps a 2-core machine above 10,000 env-steps/s end to end
+# (benchmarks/training_throughput.py). The zoo agents trained with 8 x 512 and minibatches of 256
+# (each run records its own config.json).
 HypersonicSensorFault-v0:
   n_timesteps: 1500000
   policy: MlpPolicy
-  n_envs: 8
+  n_envs: 16
   normalize: true
   env_wrapper:
     - train.training_env.TrainingDistribution:
         target: sensor
         episode_s: 60.0
-  n_steps: 512
-  batch_size: 256
+  n_steps: 256
+  batch_size: 1024
   gamma: 0.99
   gae_lambda: 0.95
   n_epochs: 10
@@ -23,14 +27,14 @@ HypersonicSensorFault-v0:
 HypersonicActuatorFault-v0:
   n_timesteps: 1500000
   policy: MlpPolicy
-  n_envs: 8
+  n_envs: 16
   normalize: true
   env_wrapper:
     - train.training_env.TrainingDistribution:
         target: actuator
         episode_s: 60.0
-  n_steps: 512
-  batch_size: 256
+  n_steps: 256
+  batch_size: 1024
   gamma: 0.99
   gae_lambda: 0.95
   n_epochs: 10
@@ -42,14 +46,14 @@ HypersonicActuatorFault-v0:
 FlexibleHypersonicSensorFault-v0:
   n_timesteps: 1500000
   policy: MlpPolicy
-  n_envs: 8
+  n_envs: 16
   normalize: true
   env_wrapper:
     - train.training_env.TrainingDistribution:
         target: sensor
         episode_s: 60.0
-  n_steps: 512
-  batch_size: 256
+  n_steps: 256
+  batch_size: 1024
   gamma: 0.99
   gae_lambda: 0.95
   n_epochs: 10
@@ -61,14 +65,14 @@ FlexibleHypersonicSensorFault-v0:
 FlexibleHypersonicActuatorFault-v0:
   n_timesteps: 1500000
   policy: MlpPolicy
-  n_envs: 8
+  n_envs: 16
   normalize: true
   env_wrapper:
     - train.training_env.TrainingDistribution:
         target: actuator
         episode_s: 60.0
-  n_steps: 512
-  batch_size: 256
+  n_steps: 256
+  batch_size: 1024
   gamma: 0.99
   gae_lambda: 0.95
   n_epochs: 10
