@@ -29,12 +29,12 @@ def training_steps_per_second(env_id: str, timesteps: int, vec_env: str, directo
     return float(rows[-1]["time/fps"])
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", default="HypersonicSensorFault-v0", help="env id (default: %(default)s)")
     parser.add_argument("--timesteps", type=int, default=40_960, help="steps per run (default: %(default)s)")
     parser.add_argument("--config", default=None, help="hyper-parameter file (default: train/hyperparams/ppo.yml)")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         batched = training_steps_per_second(args.env, args.timesteps, "batched", Path(tmp), args.config)
         dummy = training_steps_per_second(args.env, args.timesteps, "dummy", Path(tmp), args.config)

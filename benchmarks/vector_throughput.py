@@ -3,9 +3,11 @@
     python benchmarks/vector_throughput.py [--num-envs 1024] [--steps 200]
 
 Prints vehicle-steps/s of the vector env (``vector_entry_point``, on one thread and on all of
-numba's threads), of a loop over N single envs, and of Pendulum-v1, all measured in this run,
-with the ratios; then the wall time of SB3 PPO
-rollout collection with the adapter against ``DummyVecEnv`` at N = 16.
+numba's threads) as a ratio to Pendulum-v1's single-env steps/s, all measured in this run, in
+two cases: ``nominal`` with a zero action (trim holds, no vehicle departs) and each id's
+default scenario with a small random action (N(0, 0.05): frequent departures, so many rows
+autoreset every step), with the episode ends per step; then the wall time of SB3 PPO rollout
+collection with the adapter against ``DummyVecEnv`` at N = 16.
 """
 
 import argparse
@@ -14,22 +16,31 @@ import time
 import gymnasium as gym
 import numba
 import numpy as np
-from step_throughput import steps_per_second  # the same single-env measurement
+from step_throughput import steps_per_second  # the same Pendulum-v1 measurement
 
 import hv_envs
 
 
-def vehicle_steps_per_second(env_id: str, n: int, steps: int, threads: int = 1) -> float:
-    venv = gym.make_vec(
-        env_id, num_envs=n, vectorization_mode="vector_entry_point", scenario="nominal", num_threads=threads
-    )
+def vehicle_steps_per_second(
+    env_id: str, n: int, steps: int, threads: int, default: bool, warmup: int = 100
+) -> tuple[float, float]:
+    """Vehicle-steps/s and episode ends per step of the vector env on one of the two cases."""
+    kwargs = {} if default else {"scenario": "nominal"}
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", num_threads=threads, **kwargs)
     venv.reset(seed=0)
-    actions = np.zeros((n, 2), dtype=np.float32)
-    venv.step(actions)
+    rng = np.random.default_rng(0)
+    actions = [
+        (0.05 * rng.standard_normal((n, 2)) if default else np.zeros((n, 2))).astype(np.float32)
+        for _ in range(steps + warmup)
+    ]
+    for a in actions[:warmup]:  # until departures (default case) reach their steady rate
+        venv.step(a)
+    ends = 0
     start = time.perf_counter()
-    for _ in range(steps):
-        venv.step(actions)
-    return n * steps / (time.perf_counter() - start)
+    for a in actions[warmup:]:
+        _, _, terminated, truncated, _ = venv.step(a)
+        ends += int(terminated.sum() + truncated.sum())
+    return n * steps / (time.perf_counter() - start), ends / steps
 
 
 def ppo_rollout_seconds(vec_env, n_steps: int) -> float:
@@ -57,18 +68,18 @@ def main() -> None:
     args = parser.parse_args()
     pendulum = max(steps_per_second("Pendulum-v1", 5000) for _ in range(3))
     print(f"hv-ftc-bench {hv_envs.__version__}; Pendulum-v1 single env: {pendulum:.0f} steps/s")
-    print(
-        f"{'env id':38s} {'N':>5s} {'threads':>7s} {'vector veh-steps/s':>19s} {'x Pendulum':>10s} "
-        f"{'N singles':>10s} {'x singles':>9s}"
-    )
+    header = ("env id", "case", "N", "threads", "veh-steps/s", "x Pendulum", "ends/step")
+    print("{:38s} {:>8s} {:>5s} {:>7s} {:>12s} {:>10s} {:>9s}".format(*header))
     for env_id in hv_envs.ENV_IDS:
-        single = steps_per_second(env_id, 5000, scenario="nominal")
-        for threads in sorted({1, numba.config.NUMBA_NUM_THREADS}):
-            vec = max(vehicle_steps_per_second(env_id, args.num_envs, args.steps, threads) for _ in range(3))
-            print(
-                f"{env_id:38s} {args.num_envs:5d} {threads:7d} {vec:19.0f} {vec / pendulum:10.1f} {single:10.0f} "
-                f"{vec / single:9.1f}"
-            )
+        for default in (False, True):
+            for threads in sorted({1, numba.config.NUMBA_NUM_THREADS}):
+                runs = [vehicle_steps_per_second(env_id, args.num_envs, args.steps, threads, default) for _ in range(3)]
+                vec, ends = max(runs)
+                case = "default" if default else "nominal"
+                print(
+                    f"{env_id:38s} {case:>8s} {args.num_envs:5d} {threads:7d} {vec:12.0f} {vec / pendulum:10.1f} "
+                    f"{ends:9.1f}"
+                )
 
     from stable_baselines3.common.env_util import make_vec_env
 

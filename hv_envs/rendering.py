@@ -43,9 +43,14 @@ class StripChart:
     trim_point : TrimPoint
         Deviations are drawn from ``trim_point.x`` (state) and ``trim_point.u`` (input).
     scenario : Scenario
-        The episode's scenario: its ``duration_s`` fixes the x-axis, its faults' ``onset_s`` the markers.
+        The episode's scenario: its ``duration_s`` fixes the x-axis.
+    onsets : sequence of float or None, s
+        Fault onsets to mark (the episode's drawn ones); ``None``: the scenario's ``onset_s``.
     size_px : tuple of int
         Frame width and height in pixels.
+
+    The figure is built on the first :meth:`frame`, so an env made with ``render_mode="rgb_array"``
+    (as SB3's ``make_vec_env`` does) pays for matplotlib only when it is asked for a picture.
 
     Examples
     --------
@@ -56,16 +61,32 @@ class StripChart:
     (384, 512, 3)
     """
 
-    def __init__(self, vehicle: Any, trim_point: Any, scenario: Any, size_px: tuple[int, int] = (512, 384)) -> None:
-        figure_cls, canvas_cls = _matplotlib()
-        dpi = 80
-        self._figure = figure_cls(figsize=(size_px[0] / dpi, size_px[1] / dpi), dpi=dpi)
-        self._canvas = canvas_cls(self._figure)
+    def __init__(
+        self,
+        vehicle: Any,
+        trim_point: Any,
+        scenario: Any,
+        onsets: Any = None,
+        size_px: tuple[int, int] = (512, 384),
+    ) -> None:
         self._outputs = list(vehicle.output_states)
         self._trim_x = np.asarray(trim_point.x, dtype=float)
         self._trim_u = np.asarray(trim_point.u, dtype=float)
         self._n = 0
         self._data = np.zeros((256, 9))  # t, h, h measured, h ref, V, V measured, V ref, Phi, delta_e (deg)
+        self._duration_s = float(scenario.duration_s)
+        if onsets is None:
+            onsets = [f.onset_s for f in scenario.faults]
+        self._onsets = sorted({float(t) for t in onsets})
+        self._size_px = size_px
+        self._figure: Any = None
+
+    def _build(self) -> None:
+        figure_cls, canvas_cls = _matplotlib()
+        dpi = 80
+        size_px = self._size_px
+        self._figure = figure_cls(figsize=(size_px[0] / dpi, size_px[1] / dpi), dpi=dpi)
+        self._canvas = canvas_cls(self._figure)
         axes = self._figure.subplots(4, 1, sharex=True)
         self._axes = axes
         self._lines: list[tuple[Any, Any, int]] = []  # (line, axes, column of self._data)
@@ -81,8 +102,8 @@ class StripChart:
         self._add_line(axes[3], 8, color="tab:purple", lw=1.0, label="δe applied")
         axes[3].set_ylabel("Δδe (deg)", fontsize=8)
         axes[3].set_xlabel("time (s)", fontsize=8)
-        axes[3].set_xlim(0.0, float(scenario.duration_s))
-        onsets = sorted({float(f.onset_s) for f in scenario.faults})
+        axes[3].set_xlim(0.0, self._duration_s)
+        onsets = self._onsets
         for onset in onsets:
             for ax in axes:
                 ax.axvline(onset, color=FAULT_ONSET_COLOR, lw=1.0, ls=":")
@@ -103,6 +124,8 @@ class StripChart:
     @property
     def figure(self) -> Any:
         """The matplotlib ``Figure`` (for saving a still, or inspecting the legend)."""
+        if self._figure is None:
+            self._build()
         return self._figure
 
     def _add_line(self, ax: Any, column: int, **style: Any) -> None:
@@ -167,6 +190,8 @@ class StripChart:
         -------
         ndarray, shape (H, W, 3), uint8
         """
+        if self._figure is None:
+            self._build()
         # at most about two points per horizontal pixel (a 100 s episode has 2000 steps), the latest always drawn
         data = self._data[: self._n]
         stride = self._n // _MAX_POINTS

@@ -176,25 +176,31 @@ class BatchCore:
             if opts is None and sampler is not None:
                 opts = sampler(np.random.default_rng(int(rng.integers(0, 2**63 - 1))))
             plans.append(self.resolve(base, opts))
-        roots = [rng.integers(0, 2**63 - 1, size=2) for rng in rngs]
+        roots = np.array([rng.integers(0, 2**63 - 1, size=2) for rng in rngs], dtype=np.int64).reshape(-1, 2)
         self._ensure_capacity(max(p.faults.n_slots for p in plans), max(len(p.times_s) for p in plans))
-        for r, plan, (fault_root, command_root) in zip(rows, plans, roots, strict=True):
-            self.plans[r] = plan
-            self.keys[r] = fault_root
-            template = plan.faults
-            self._fi[r] = 0
-            self._fi[r, : template.n_slots] = template.ints
-            self._ff[r, : template.n_slots] = template.floats
-            self._labels[:, r] = ""
-            for j, label in enumerate(template.labels):
-                self._labels[:, r, j] = label
-            k = len(plan.times_s)
-            self._sched_t[r, :k] = plan.times_s
-            self._sched_t[r, k:] = np.inf
-            self._sched_lv[r, :k] = plan.draw_levels(int(command_root))
-            self._pf[r] = plan.prefilter
-            self._dist[r] = plan.disturbance
-            self.ints[r, RowInt.MAX_STEPS] = plan.max_steps
+        self.keys[rows] = roots[:, 0].astype(np.uint64)
+        groups: dict[int, list[int]] = {}
+        for k, plan in enumerate(plans):
+            groups.setdefault(id(plan), []).append(k)
+            self.plans[rows[k]] = plan
+        for members in groups.values():  # rows that start the same plan: one assignment each
+            plan, g = plans[members[0]], rows[members]
+            template, n_levels = plan.faults, len(plan.times_s)
+            self._fi[g] = 0
+            self._fi[g, : template.n_slots] = template.ints
+            self._ff[g, : template.n_slots] = template.floats
+            self._labels[:, g] = ""
+            self._labels[:, g, : template.n_slots] = template.label_array[:, None, :]
+            self._sched_t[g] = np.inf
+            self._sched_t[g, :n_levels] = plan.times_s
+            if plan.levels is not None:
+                self._sched_lv[g, :n_levels] = plan.levels
+            else:  # drawn per episode from each row's command seed
+                for k, r in zip(members, g, strict=True):
+                    self._sched_lv[r, :n_levels] = plan.draw_levels(int(roots[k, 1]))
+            self._pf[g] = plan.prefilter
+            self._dist[g] = plan.disturbance
+            self.ints[g, RowInt.MAX_STEPS] = plan.max_steps
         self.x[rows] = self._x_trim
         self.ints[rows, RowInt.STEPS] = 0
         self.ints[rows, RowInt.DEPARTURE] = 0

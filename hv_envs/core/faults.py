@@ -146,6 +146,14 @@ class FaultTemplate:
         """``(target, channel, kind)`` of each slot."""
         return tuple((s.target, s.channel, s.kind) for s in self.specs)
 
+    @cached_property
+    def label_array(self) -> np.ndarray:
+        """:attr:`labels` as an object array of shape (3, F)."""
+        out = np.empty((3, self.n_slots), dtype=object)
+        for j, label in enumerate(self.labels):
+            out[:, j] = label
+        return out
+
 
 def build_template(
     specs: tuple[FaultSpec, ...], state_names: tuple[str, ...], input_names: tuple[str, ...],

@@ -284,7 +284,7 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
         self.core.reset_rows([0], [self.np_random], self._base, [options or None], self.episode_sampler)
         info = self.core.row_info(0)
         if self.render_mode is not None:
-            self._chart = _new_chart(self)
+            self._chart = _new_chart(self, [f["onset_s"] for f in info["faults"]])
             self._record(info)
         return self.core.obs[0].copy(), info
 
@@ -336,7 +336,7 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
         }
 
 
-def _new_chart(env: HypersonicEnv) -> Any:
+def _new_chart(env: HypersonicEnv, onsets: list[float]) -> Any:
     from hv_envs.rendering import StripChart
 
-    return StripChart(env.vehicle, env.trim_point, env.scenario)
+    return StripChart(env.vehicle, env.trim_point, env.scenario, onsets)
