@@ -5,9 +5,10 @@ is its one-row view and :class:`~hv_envs.envs.vector.HypersonicVectorEnv` an aut
 around it. Each row carries its own scenario (fault slots, command, prefilter, disturbance,
 length), drawn at reset from the row's own ``numpy.random.Generator``:
 
-1. if an episode sampler is set and no options were given, one seed for the sampler;
-2. ``fault_root, command_root`` (one call, in this order): the row's Philox key for every
-   fault draw and the seed of the command levels' generator.
+1. if an episode sampler is set and no options were given, one 64-bit word, the seed of the
+   generator the sampler draws from;
+2. two 64-bit words (``bit_generator.random_raw(2)``, in this order): the row's Philox key for
+   every fault draw and the seed of the command levels' generator.
 
 A row's trajectory therefore depends only on its own generator and options, never on the
 other rows, the batch size or the thread count.
@@ -120,6 +121,7 @@ class BatchCore:
         self._dist = np.zeros((n, 6))
         self.plans: list[EpisodePlan | None] = [None] * n
         self._plan_cache: dict[Scenario, EpisodePlan] = {}
+        self._base_plan: EpisodePlan | None = None
         measured = config.layout.measured_states
         self._measured_slice = slice(measured[0], measured[-1] + 1)
 
@@ -137,7 +139,9 @@ class BatchCore:
     def resolve(self, base: Scenario, options: dict[str, Any] | None) -> EpisodePlan:
         """The plan of ``base`` with one episode's ``options`` (validated) applied."""
         if not options:
-            return self.plan(base)
+            if self._base_plan is None or self._base_plan.scenario is not base:
+                self._base_plan = self.plan(base)  # by identity: hashing a scenario costs microseconds
+            return self._base_plan
         check_options(options)
         return self.plan(
             resolve_scenario(
@@ -174,11 +178,11 @@ class BatchCore:
         plans = []
         for rng, opts in zip(rngs, options, strict=True):
             if opts is None and sampler is not None:
-                opts = sampler(np.random.default_rng(int(rng.integers(0, 2**63 - 1))))
+                opts = sampler(np.random.default_rng(int(rng.bit_generator.random_raw())))
             plans.append(self.resolve(base, opts))
-        roots = np.array([rng.integers(0, 2**63 - 1, size=2) for rng in rngs], dtype=np.int64).reshape(-1, 2)
+        roots = np.array([rng.bit_generator.random_raw(2) for rng in rngs], dtype=np.uint64).reshape(-1, 2)
         self._ensure_capacity(max(p.faults.n_slots for p in plans), max(len(p.times_s) for p in plans))
-        self.keys[rows] = roots[:, 0].astype(np.uint64)
+        self.keys[rows] = roots[:, 0]
         groups: dict[int, list[int]] = {}
         for k, plan in enumerate(plans):
             groups.setdefault(id(plan), []).append(k)
