@@ -38,6 +38,7 @@ _FAULT_INFO_COLUMNS = [FaultFloat.ONSET, FaultFloat.SEVERITY, FaultFloat.VALUE]
 def _config_arrays(config: TaskConfig) -> tuple[np.ndarray, np.ndarray]:
     vehicle, w, layout = config.vehicle, config.reward_weights, config.layout
     from hv_envs.core.config import INTEGRAL_MODES, PLANTS
+    from hv_envs.models.integrators import INTEGRATORS
 
     ci = np.zeros(len(CfgInt), dtype=np.int64)
     ci[CfgInt.N_SUBSTEPS] = config.n_substeps
@@ -47,6 +48,7 @@ def _config_arrays(config: TaskConfig) -> tuple[np.ndarray, np.ndarray]:
     ci[CfgInt.INTEGRAL] = INTEGRAL_MODES.index(config.integral)
     ci[CfgInt.LAST_ACTION] = int(config.include_last_action)
     ci[CfgInt.PLANT] = PLANTS.index(config.plant)
+    ci[CfgInt.INTEGRATOR] = INTEGRATORS.index(config.integrator)
     cf = np.zeros(len(CfgFloat))
     cf[CfgFloat.CONTROL_DT], cf[CfgFloat.SIM_DT] = config.control_dt, config.sim_dt
     cf[CfgFloat.LEVEL_TOL] = 1e-9 * config.control_dt  # a level starting "at" a step's time counts
@@ -100,6 +102,7 @@ class BatchCore:
         self._packed = vehicle.params.packed
         self._lin_a = np.ascontiguousarray(config.linear_model.A)
         self._lin_b = np.ascontiguousarray(config.linear_model.B)
+        self._etd = np.ascontiguousarray(config.etd)
         self._inv_scales = 1.0 / np.asarray(config.layout.scales)
         self._ci, self._cf = _config_arrays(config)
         self.x = np.tile(self._x_trim, (n, 1))
@@ -227,7 +230,7 @@ class BatchCore:
         kernel(
             self.live, self.actions, self.x, self.ints, self.floats, self.measured, self.obs, self.reward, self.terms,
             self._fi, self._ff, self.keys, self._sched_t, self._sched_lv, self._pf, self._dist, self._ci, self._cf,
-            self._packed, self._lin_a, self._lin_b, self._x_trim, self._u_trim, self._inv_scales,
+            self._packed, self._lin_a, self._lin_b, self._etd, self._x_trim, self._u_trim, self._inv_scales,
         )  # fmt: skip
 
     @property

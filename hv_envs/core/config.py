@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from hv_envs.models import LinearModel, TrimPoint, Vehicle, make_vehicle
+from hv_envs.models.integrators import INTEGRATORS, default_sim_dt, etdrk4_coefficients, modal_matrix
 from hv_envs.models.vehicle import CRM_TRIM_H_FT, CRM_TRIM_V_FTPS
 
 __all__ = [
@@ -215,6 +216,8 @@ class TaskConfig:
     control_dt: float
     sim_dt: float
     n_substeps: int
+    integrator: str
+    etd: np.ndarray
     observation: str
     integral: str
     include_last_action: bool
@@ -230,6 +233,7 @@ class TaskConfig:
         vehicle: str = "crm_rigid",
         control_dt: float = 0.05,
         sim_dt: float | None = None,
+        integrator: str | None = None,
         observation: str = "outputs",
         integral: str = "measured",
         include_last_action: bool = False,
@@ -248,11 +252,16 @@ class TaskConfig:
             _number("trim_V_ftps", trim_V_ftps, lower=0.0, strict=True),
         )
         control_dt = _number("control_dt", control_dt, lower=0.0, strict=True)
-        sim_dt = (
-            min(vehicle_obj.default_sim_dt, control_dt)
-            if sim_dt is None
-            else _number("sim_dt", sim_dt, lower=0.0, strict=True)
+        modes = getattr(vehicle_obj.params, "n_modes", 0)
+        plant = _choice("plant", plant, PLANTS)
+        integrator = _choice(
+            "integrator", integrator or ("etdrk4" if modes and plant == "nonlinear" else "rk4"), INTEGRATORS
         )
+        if plant == "linear" and integrator != "rk4":
+            raise ValueError(f"integrator={integrator!r} is not allowed with plant='linear'; allowed: ('rk4',)")
+        if sim_dt is None:
+            sim_dt = min(default_sim_dt(vehicle_obj, integrator), control_dt)
+        sim_dt = _number("sim_dt", sim_dt, lower=0.0, strict=True)
         n_substeps = round(control_dt / sim_dt)
         if n_substeps < 1 or not math.isclose(n_substeps * sim_dt, control_dt, rel_tol=1e-9):
             raise ValueError(f"sim_dt={sim_dt!r} must divide control_dt={control_dt!r} into a whole number of steps")
@@ -266,22 +275,38 @@ class TaskConfig:
             ]
         )
         half.setflags(write=False)
+        sim_dt = control_dt / n_substeps
         return cls(
             vehicle=vehicle_obj,
             trim_point=trim,
             linear_model=linear,
             control_dt=control_dt,
-            sim_dt=control_dt / n_substeps,
+            sim_dt=sim_dt,
             n_substeps=n_substeps,
+            integrator=integrator,
+            etd=_etd(vehicle_obj, sim_dt) if integrator == "etdrk4" and modes else np.zeros((0, 0, 0)),
             observation=observation,
             integral=integral,
             include_last_action=include_last_action,
-            plant=_choice("plant", plant, PLANTS),
+            plant=plant,
             reward_weights=_dataclass_from(RewardWeights, reward_weights, "reward_weights"),
             envelope=_dataclass_from(Envelope, envelope, "envelope"),
             action_half_range=half,
             layout=ObservationLayout.build(vehicle_obj, observation, integral, include_last_action),
         )
+
+
+@cache
+def _etd_cached(name: str, omega: tuple[float, ...], zeta: tuple[float, ...], h: float) -> np.ndarray:
+    coefficients = etdrk4_coefficients(modal_matrix(omega, zeta), h)
+    coefficients.setflags(write=False)
+    return coefficients
+
+
+def _etd(vehicle: Vehicle, h: float) -> np.ndarray:
+    """ETDRK4 matrices of the vehicle's elastic modes for a step ``h`` (cached per process)."""
+    params = vehicle.params
+    return _etd_cached(vehicle.name, tuple(params.omega), tuple(params.zeta), h)
 
 
 def _vehicle_names() -> list[str]:

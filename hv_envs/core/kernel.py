@@ -20,7 +20,14 @@ import numpy as np
 
 from hv_envs.core.config import Departure, RewardTerm
 from hv_envs.core.faults import Target, advance_row, apply_row, draw_row, sensed_gain
-from hv_envs.models.kernels import _disturbance_row, _integrate_row, dynamic_pressure_row, njit, prange
+from hv_envs.models.kernels import (
+    _disturbance_row,
+    _integrate_etd_row,
+    _integrate_row,
+    dynamic_pressure_row,
+    njit,
+    prange,
+)
 
 __all__ = ["CfgFloat", "CfgInt", "RowFloat", "RowInt", "draw_rows", "observe_rows", "step_rows", "step_rows_serial"]
 
@@ -63,6 +70,7 @@ class CfgInt(IntEnum):
     INTEGRAL = 5  # index into config.INTEGRAL_MODES
     LAST_ACTION = 6
     PLANT = 7  # index into config.PLANTS
+    INTEGRATOR = 8  # index into hv_envs.models.integrators.INTEGRATORS
 
 
 class CfgFloat(IntEnum):
@@ -199,7 +207,7 @@ def _observe_row(mr, rf, fi, ff, x_trim, ci, cf, inv_scales, obs):
 
 @njit(cache=True, inline="always")
 def _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef, dist,
-              ci, cf, packed, lin_a, lin_b, x_trim, u_trim, inv_scales, scratch):  # fmt: skip
+              ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales, scratch):  # fmt: skip
     xr, rir, rfr, fir, ffr, key = x[r], ri[r], rf[r], fi[r], ff[r], keys[r]
     dt = cf[CfgFloat.CONTROL_DT]
     a0 = min(max(actions[r, 0], -1.0), 1.0)
@@ -214,7 +222,10 @@ def _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys,
     u[0] = min(max(u[0], cf[CfgFloat.U_LO0]), cf[CfgFloat.U_HI0])
     u[1] = min(max(u[1], cf[CfgFloat.U_LO1]), cf[CfgFloat.U_HI1])
     w = scratch[r]
-    if ci[CfgInt.PLANT] == 0:
+    if ci[CfgInt.PLANT] == 0 and ci[CfgInt.INTEGRATOR] == 1:
+        _integrate_etd_row(xr, u, packed, t0, cf[CfgFloat.SIM_DT], ci[CfgInt.N_SUBSTEPS], dist[r], etd, w[0], w[1],
+                           w[2], w[3], w[4], w[5], w[6])  # fmt: skip
+    elif ci[CfgInt.PLANT] == 0:
         _integrate_row(xr, u, packed, t0, cf[CfgFloat.SIM_DT], ci[CfgInt.N_SUBSTEPS], dist[r], w[0], w[1], w[2], w[3],
                        w[4])  # fmt: skip
     else:
@@ -265,31 +276,31 @@ def _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys,
 
 @njit(cache=True, parallel=True)
 def step_rows(live, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef, dist,
-              ci, cf, packed, lin_a, lin_b, x_trim, u_trim, inv_scales):  # fmt: skip
+              ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales):  # fmt: skip
     """Advance every row with ``live[r]`` by one control period (see the module docstring), in place.
 
     A numba ``prange`` over rows: numba's parallel lowering is faster even on one thread.
     """
-    scratch = np.empty((x.shape[0], 5, x.shape[1]))  # local: the compiler knows it aliases nothing
+    scratch = np.empty((x.shape[0], 7, x.shape[1]))  # local: the compiler knows it aliases nothing
     for r in prange(x.shape[0]):
         if live[r]:
             _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef,
-                      dist, ci, cf, packed, lin_a, lin_b, x_trim, u_trim, inv_scales, scratch)  # fmt: skip
+                      dist, ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales, scratch)  # fmt: skip
 
 
 @njit(cache=True)
 def step_rows_serial(live, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef,
-                     dist, ci, cf, packed, lin_a, lin_b, x_trim, u_trim, inv_scales):  # fmt: skip
+                     dist, ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales):  # fmt: skip
     """:func:`step_rows` without a parallel region (a single env): no thread pool, safe to fork after.
 
     A separate function, not the same one compiled twice: numba's on-disk cache keys on the
     function, not on the ``parallel`` flag.
     """
-    scratch = np.empty((x.shape[0], 5, x.shape[1]))
+    scratch = np.empty((x.shape[0], 7, x.shape[1]))
     for r in range(x.shape[0]):
         if live[r]:
             _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef,
-                      dist, ci, cf, packed, lin_a, lin_b, x_trim, u_trim, inv_scales, scratch)  # fmt: skip
+                      dist, ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales, scratch)  # fmt: skip
 
 
 @njit(cache=True)

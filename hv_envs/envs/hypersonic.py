@@ -112,7 +112,8 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
     | ``disturbance`` | ``None`` | replaces the scenario's ``Disturbance`` (or dict or preset name) |
     | ``episode_s`` | ``None`` | replaces the scenario's duration, s |
     | ``control_dt`` | 0.05 | control period, s |
-    | ``sim_dt`` | vehicle default | RK4 step, s; ``control_dt`` must be a whole multiple |
+    | ``sim_dt`` | see ``integrator`` | integration step, s; ``control_dt`` must be a whole multiple |
+    | ``integrator`` | see below | ``"rk4"`` or ``"etdrk4"`` |
     | ``observation`` | ``"outputs"`` | ``"outputs"`` (h, V) or ``"full"`` (all states) |
     | ``integral`` | ``"measured"`` | ``"measured"``, ``"true_sensed"`` or ``"none"`` |
     | ``include_last_action`` | ``False`` | append the last action to the observation |
@@ -124,6 +125,11 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
     | ``trim_h_ft``, ``trim_V_ftps`` | 85,000, 7702.0808 | trim condition |
     | ``episode_sampler`` | ``None`` | ``sampler(rng) -> options``: draws each episode's reset options |
     | ``render_mode`` | ``None`` | ``"rgb_array"``: strip chart of h, V, inputs and fault onsets |
+
+    ``integrator``: ``"rk4"`` (default for the rigid vehicle) is classical RK4 with sub-steps of the
+    vehicle's ``default_sim_dt``; ``"etdrk4"`` (default with elastic modes) propagates the modes'
+    linear part exactly (Cox and Matthews' ETDRK4), one step per ``control_dt`` by default, as
+    accurate against ``solve_ivp`` as RK4 with 10 sub-steps (``docs/flexible_model.md``).
 
     ``reset(options=...)`` accepts ``scenario``, ``faults``, ``command``, ``disturbance`` and
     ``episode_s`` for that episode only. Without options, an ``episode_sampler`` (e.g.
@@ -168,6 +174,7 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
         episode_s: float | None = None,
         control_dt: float = 0.05,
         sim_dt: float | None = None,
+        integrator: str | None = None,
         observation: str = "outputs",
         integral: str = "measured",
         include_last_action: bool = False,
@@ -191,7 +198,8 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"render_mode={render_mode!r} is not allowed; allowed: {self.metadata['render_modes']}")
         self.render_mode = render_mode
         self.task = TaskConfig.from_kwargs(
-            vehicle=vehicle, control_dt=control_dt, sim_dt=sim_dt, observation=observation, integral=integral,
+            vehicle=vehicle, control_dt=control_dt, sim_dt=sim_dt, integrator=integrator, observation=observation,
+            integral=integral,
             include_last_action=include_last_action, plant=plant, reward_weights=reward_weights, envelope=envelope,
             phi_range=phi_range, delta_e_range_deg=delta_e_range_deg, trim_h_ft=trim_h_ft, trim_V_ftps=trim_V_ftps,
         )  # fmt: skip
@@ -324,6 +332,7 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
             "scenario": self._base.to_dict(),
             "control_dt": task.control_dt,
             "sim_dt": task.sim_dt,
+            "integrator": task.integrator,
             "observation": task.observation,
             "integral": task.integral,
             "include_last_action": task.include_last_action,

@@ -25,18 +25,24 @@ def _eigs(name: str) -> list[complex]:
     return sorted(eig, key=lambda z: (-abs(z.imag) if abs(z.imag) > 1e-9 else 0.0, z.real))
 
 
-def rk4_accuracy(name: str, duration_s: float = 10.0, control_dt: float = 0.05) -> float:
-    """Largest RK4 error at the vehicle's ``default_sim_dt`` against ``solve_ivp`` (DOP853, rtol 1e-10).
+def integration_error(
+    name: str, integrator: str = "rk4", duration_s: float = 10.0, control_dt: float = 0.05, n_substeps: int = 0
+) -> float:
+    """Largest error of the env's integrator against ``solve_ivp`` (DOP853, rtol 1e-10).
 
     Closed-loop flight (an LQR on the scaled linearization, rigid states weighted) with a
     varying input for ``duration_s``; each state's error is divided by its size: the larger of
     ``max |x_i(t)|`` and its typical deviation (``state_scales``), so that states passing
-    through zero are measured against their typical deviation.
+    through zero are measured against their typical deviation. ``integrator`` is ``"rk4"``
+    (sub-steps of the vehicle's ``default_sim_dt`` unless ``n_substeps`` is given) or
+    ``"etdrk4"`` (steps of ten times that), each unless ``n_substeps`` is given, run by the same
+    compiled row functions as the env (:func:`hv_envs.models.kernels.integrate_one`).
     """
     from scipy.integrate import solve_ivp
     from scipy.linalg import solve_continuous_are
 
-    from hv_envs.models.integrators import rk4_step
+    from hv_envs.models import kernels
+    from hv_envs.models.integrators import default_sim_dt, etdrk4_coefficients, modal_matrix
 
     vehicle = make_vehicle(name)
     t = vehicle.trim()
@@ -51,17 +57,22 @@ def rk4_accuracy(name: str, duration_s: float = 10.0, control_dt: float = 0.05) 
         excitation = np.array([0.1 * np.sin(0.025 * k), 0.05 * np.sin(0.065 * k)])
         return t.u + su * (-gain @ ((x - t.x) / sx) + excitation)
 
-    x_ref, x_rk = t.x.copy(), t.x.copy()
+    if not n_substeps:
+        n_substeps = max(1, round(control_dt / default_sim_dt(vehicle, integrator)))
+    h = control_dt / n_substeps
+    params = vehicle.params
+    etd = etdrk4_coefficients(modal_matrix(params.omega, params.zeta), h) if integrator == "etdrk4" else None
+    etd = np.zeros((0, 0, 0)) if etd is None else etd
+    no_disturbance = np.zeros(6)
+    x_ref, x_int = t.x.copy(), t.x.copy()
     err, size = np.zeros(n), sx.copy()
-    substeps = round(control_dt / vehicle.default_sim_dt)
     for k in range(round(duration_s / control_dt)):
-        u_ref, u_rk = u_of(x_ref, k), u_of(x_rk, k)
+        u_ref, u_int = u_of(x_ref, k), u_of(x_int, k)
         x_ref = solve_ivp(
             lambda s, x, u=u_ref: vehicle.f(x, u), (0, control_dt), x_ref, method="DOP853", rtol=1e-10, atol=1e-12
         ).y[:, -1]
-        for _ in range(substeps):
-            x_rk = rk4_step(lambda s, x, u=u_rk: vehicle.f(x, u), 0.0, x_rk, vehicle.default_sim_dt)
-        err = np.maximum(err, np.abs(x_rk - x_ref))
+        x_int = kernels.integrate_one(x_int, u_int, params.packed, 0.0, h, n_substeps, no_disturbance, etd)
+        err = np.maximum(err, np.abs(x_int - x_ref))
         size = np.maximum(size, np.abs(x_ref))
     return float(np.max(err / size))
 
@@ -96,8 +107,10 @@ def report() -> str:
             f"Trim: alpha = theta = {np.rad2deg(t.x[2]):.4f} deg, Phi = {t.u[0]:.4f}, "
             f"delta_e = {np.rad2deg(t.u[1]):.4f} deg, residual {residual}; "
             + ", ".join(f"eta{i + 1} = {e:.4f} ft" for i, e in enumerate(t.x[5::2]))
-            + f"; sim_dt = {v.default_sim_dt} s, RK4 error against solve_ivp over 10 s "
-            f"{rk4_accuracy(name):.1e} (`rk4_accuracy`).",
+            + f"; error against solve_ivp over 10 s of closed-loop flight: RK4 at sim_dt = {v.default_sim_dt} s "
+            f"{integration_error(name, 'rk4'):.1e}, ETDRK4 at {10 * v.default_sim_dt:g} s (the env's default) "
+            f"{integration_error(name, 'etdrk4'):.1e}, over 100 s {integration_error(name, 'etdrk4', 100.0):.1e} "
+            "(`integration_error`).",
             "",
             "| mode | omega (rad/s) | zeta | CL_eta (1/ft) | CD_eta (1/ft) | CM_eta (1/ft) | CT_eta (lbf/ft/ft) "
             "| N_alpha (ft/s^2/rad) | N_de (ft/s^2/rad) | N_0 (ft/s^2) |",

@@ -1,10 +1,12 @@
-"""Compiled kernels: the CRM equations and the RK4 integrator, written once, for 1 or N vehicles.
+"""Compiled kernels: the CRM equations and their integrators, written once, for 1 or N vehicles.
 
 This module is the single implementation of the vehicle equations: ``crm.dynamics`` and
 ``crm_flexible.dynamics`` call :func:`crm_derivatives` on 2-D arrays, and the envs integrate
-with :func:`integrate`, which runs every sub-step of a control period in compiled code. Numba
-compiles them on first use and caches the machine code (``cache=True``), so ``import
-hv_envs`` stays fast; without numba the same functions run as plain Python (slow, but right).
+through the task core's compiled step (:mod:`hv_envs.core.kernel`), which calls the row
+integrators here: classical RK4 (:func:`_integrate_row`) and, for the elastic modes, ETDRK4
+(:func:`_integrate_etd_row`). Numba compiles them on first use and caches the machine code
+(``cache=True``), so ``import hv_envs`` stays fast; without numba the same functions run as
+plain Python (slow, but right).
 
 Parameters are packed into one float64 vector (:func:`pack`):
 ``[m, Iyy, S, cbar, zT, g, rho0, h0, hs, CL_a, CL_de, CL_0, CD_a2, CD_a, CD_de2, CD_de, CD_0,
@@ -37,7 +39,6 @@ __all__ = [
     "crm_derivatives",
     "crm_forces",
     "evaluate",
-    "integrate",
     "integrate_one",
     "pack",
 ]
@@ -180,35 +181,94 @@ def _integrate_row(xr, ur, p, t0, dt, n_sub, dist, k1, k2, k3, k4, tmp):
             xr[i] += dt / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
 
 
-@njit(cache=True, parallel=True)
-def integrate(x, u, p, t0, dt, n_sub, dist):
-    """Advance every row of ``x`` (N, n) by ``n_sub`` RK4 steps of ``dt`` with ``u`` (N, 2) held.
+@njit(cache=True, inline="always")
+def _residual_row(x, u, p, t, dist, out):
+    """``N(x) = f(x, u) + d(t) - L x``: the derivative without the elastic modes' own linear part.
 
-    ``t0`` (N,) is each vehicle's time at the start (time-varying disturbances);
-    ``dist`` = ``[code, scale, angles_in_deg, start_s, length_s, v_trim]`` (code 0: none).
-    Returns the new state array; ``x`` is not modified.
-
-    The row loop is a numba ``prange``: it runs on ``numba.get_num_threads()`` threads (the vector
-    env sets 1 unless told otherwise). Even on one thread the parallel lowering is 2-5x faster than
-    a plain loop, because numba compiles a parallel loop body without aliasing between its array
-    arguments and without Python's division-by-zero checks (``benchmarks/vector_throughput.py``).
-    Rows are independent, so every thread count gives the same result bit for bit.
+    ``L`` holds each mode's ``eta_dot`` and ``-omega^2 eta - 2 zeta omega eta_dot``; what stays is
+    the rigid-body dynamics, the disturbance and the modes' generalized forces.
     """
-    n_rows, n = x.shape
-    out = x.copy()
-    scratch = np.empty((n_rows, 5, n))
-    for r in prange(n_rows):
-        w = scratch[r]
-        _integrate_row(out[r], u[r], p, t0[r], dt, n_sub, dist, w[0], w[1], w[2], w[3], w[4])
-    return out
+    _derivative_row(x, u, p, out)
+    code = int(dist[0])
+    if code:
+        _disturbance_row(code, dist[1], dist[2] > 0.5, dist[3], dist[4], t, dist[5], out)
+    base = N_RIGID_PARAMS + 3
+    for i in range(int(p[N_RIGID_PARAMS]) if p.shape[0] > N_RIGID_PARAMS else 0):
+        omega, zeta = p[base + 10 * i], p[base + 10 * i + 1]
+        e = 5 + 2 * i
+        out[e] -= x[e + 1]
+        out[e + 1] += omega * omega * x[e] + 2.0 * zeta * omega * x[e + 1]
+
+
+@njit(cache=True, inline="always")
+def _integrate_etd_row(xr, ur, p, t0, h, n_sub, dist, c, nu, na, nb, nc, ya, yb, yc):
+    """ETDRK4 sub-steps (Cox and Matthews 2002) of one vehicle, in place on ``xr``.
+
+    The elastic modes' linear part is propagated exactly by the matrices ``c`` (6, m, m) of
+    :func:`hv_envs.models.integrators.etdrk4_coefficients` (``E, E2, Q, F1, F2, F3`` over the
+    ``m`` elastic states); on the rigid states (no linear part) the scheme is classical RK4.
+    """
+    n = xr.shape[0]
+    m = n - 5
+    half = 0.5 * h
+    w = h / 6.0
+    for s in range(n_sub):
+        t = t0 + s * h
+        _residual_row(xr, ur, p, t, dist, nu)
+        for i in range(5):
+            ya[i] = xr[i] + half * nu[i]
+        for i in range(m):
+            acc = 0.0
+            for j in range(m):
+                acc += c[1, i, j] * xr[5 + j] + c[2, i, j] * nu[5 + j]
+            ya[5 + i] = acc
+        _residual_row(ya, ur, p, t + half, dist, na)
+        for i in range(5):
+            yb[i] = xr[i] + half * na[i]
+        for i in range(m):
+            acc = 0.0
+            for j in range(m):
+                acc += c[1, i, j] * xr[5 + j] + c[2, i, j] * na[5 + j]
+            yb[5 + i] = acc
+        _residual_row(yb, ur, p, t + half, dist, nb)
+        for i in range(5):
+            yc[i] = xr[i] + h * nb[i]
+        for i in range(m):
+            acc = 0.0
+            for j in range(m):
+                acc += c[1, i, j] * ya[5 + j] + c[2, i, j] * (2.0 * nb[5 + j] - nu[5 + j])
+            yc[5 + i] = acc
+        _residual_row(yc, ur, p, t + h, dist, nc)
+        for i in range(m):  # the elastic update reads the old state: into ya, then copy
+            acc = 0.0
+            for j in range(m):
+                acc += (
+                    c[0, i, j] * xr[5 + j]
+                    + c[3, i, j] * nu[5 + j]
+                    + 2.0 * c[4, i, j] * (na[5 + j] + nb[5 + j])
+                    + c[5, i, j] * nc[5 + j]
+                )
+            ya[5 + i] = acc
+        for i in range(5):
+            xr[i] += w * (nu[i] + 2.0 * (na[i] + nb[i]) + nc[i])
+        for i in range(m):
+            xr[5 + i] = ya[5 + i]
 
 
 @njit(cache=True)
-def integrate_one(x, u, p, t0, dt, n_sub, dist):
-    """:func:`integrate` for one vehicle: ``x`` (n,), ``u`` (2,); returns the new state."""
+def integrate_one(x, u, p, t0, dt, n_sub, dist, etd):
+    """One vehicle over ``n_sub`` sub-steps of ``dt`` with ``u`` held: RK4, or ETDRK4 with coefficients ``etd``.
+
+    ``etd`` is :func:`hv_envs.models.integrators.etdrk4_coefficients` for this ``dt``, or an
+    empty (0, 0, 0) array for RK4. The same row functions as the env's step; returns the new state.
+    """
     n = x.shape[0]
     out = x.copy()
-    _integrate_row(out, u, p, t0, dt, n_sub, dist, np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n))
+    w = np.empty((7, n))
+    if etd.shape[0]:
+        _integrate_etd_row(out, u, p, t0, dt, n_sub, dist, etd, w[0], w[1], w[2], w[3], w[4], w[5], w[6])
+    else:
+        _integrate_row(out, u, p, t0, dt, n_sub, dist, w[0], w[1], w[2], w[3], w[4])
     return out
 
 

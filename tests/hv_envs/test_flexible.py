@@ -82,11 +82,18 @@ def test_zero_coupling_follows_the_rigid_model_exactly():
         np.testing.assert_array_equal(x_f[:5], x_r)
 
 
-def test_rk4_at_env_sim_dt_against_solve_ivp(vehicle):
-    """10 s of closed-loop flight with a varying input; error < 1e-6 of each state's size."""
-    from hv_envs.models.flexible_report import rk4_accuracy
+def test_integrators_against_solve_ivp(vehicle):
+    """10 s of closed-loop flight with a varying input; error < 1e-6 of each state's size.
 
-    assert rk4_accuracy(vehicle.name) < 1e-6
+    ETDRK4 at one step per control period (the env's default for elastic modes) is at least as
+    accurate as RK4 at the 10 or 20 sub-steps it replaces; RK4 at that one step is not.
+    """
+    from hv_envs.models.flexible_report import integration_error
+
+    rk4 = integration_error(vehicle.name, "rk4")
+    etd = integration_error(vehicle.name, "etdrk4")
+    assert rk4 < 1e-6 and etd <= rk4
+    assert integration_error(vehicle.name, "rk4", n_substeps=2) > 100 * etd
 
 
 def test_calibration_is_reproducible_and_validates():
