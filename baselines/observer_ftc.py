@@ -145,12 +145,32 @@ def closed_loop(
     return at, bt
 
 
-def _performance_output(n: int, performance: str) -> np.ndarray:
+#: Seed 000's disturbance amplitudes (Section 4, omega(t) = [2 sin t, 3 cos t, 0.3 sin t, 0.3 sin t, 0.5 sin t]),
+#: physical units ft/s, ft/s^2, deg/s, deg/s, deg/s^2 read as the env does (``Disturbance(angles_in_deg=True)``),
+#: converted to rad: the weight of the physically weighted design (:func:`disturbance_weight`).
+SEED000_OMEGA_AMPLITUDES = np.array([2.0, 3.0, np.radians(0.3), np.radians(0.3), np.radians(0.5)])
+
+PERFORMANCE_OUTPUTS = ("x_tilde", "e_p", "tracking")
+
+
+def disturbance_weight(plant: ScaledPlant, amplitudes: np.ndarray = SEED000_OMEGA_AMPLITUDES) -> np.ndarray:
+    """``W = diag(Tx^-1 a)``: a unit-amplitude scaled input ``omega_s`` maps to seed 000's physical omega.
+
+    With ``varpi = [W omega_s, delta]`` the H-infinity norm weighs each disturbance channel by
+    the amplitude seed 000 applies, instead of 1 scaled unit per channel (1000 ft/s on h_dot).
+    """
+    return np.diag(np.asarray(amplitudes, dtype=float) / np.diag(plant.Tx))
+
+
+def _performance_output(n: int, performance: str, c: np.ndarray | None = None) -> np.ndarray:
+    """``C~`` of ``z = C~ x~``: all of ``x~`` (20), ``e_p`` (13), or ``C e_p`` (the h and V tracking errors)."""
     if performance == "x_tilde":
         return np.eye(3 * n)
     if performance == "e_p":
         return np.hstack([np.zeros((n, n)), np.eye(n), np.zeros((n, n))])
-    raise ValueError(f"performance={performance!r} is not allowed; allowed: ('x_tilde', 'e_p')")
+    if performance == "tracking" and c is not None:
+        return np.hstack([np.zeros((c.shape[0], n)), c, np.zeros((c.shape[0], n))])
+    raise ValueError(f"performance={performance!r} is not allowed; allowed: {PERFORMANCE_OUTPUTS}")
 
 
 def _verify(at: np.ndarray, bt: np.ndarray, ct: np.ndarray, certified_eta: float) -> dict[str, Any]:
@@ -404,6 +424,7 @@ def fixed_k_synthesis(
     solver: LMISolver | None = None,
     fault_aware: bool = False,
     observer_radius: float | None = 10.0,
+    omega_weight: np.ndarray | None = None,
 ) -> SynthesisResult:
     """Second route: ``K`` fixed, Theorem 1 (21) with ``P~ = diag(P1, P2, P3)`` is an LMI.
 
@@ -424,6 +445,10 @@ def fixed_k_synthesis(
     default 10 rad/s is half the Nyquist rate of the 0.05 s control period divided by pi.
     ``None`` drops the region.
 
+    ``performance="tracking"`` with ``omega_weight=W`` (:func:`disturbance_weight`) is the
+    physically weighted variant (not in seed 000): input ``[W^-1 omega, delta]``, output the h
+    and V tracking errors ``C e_p``; eq. (21) with ``Bt diag(W, I)`` and ``C~ = [0, C, 0]``.
+
     Raises
     ------
     SynthesisInfeasible
@@ -434,7 +459,10 @@ def fixed_k_synthesis(
     n, m = b.shape
     p_out = c.shape[0]
     mb = bm.shape[1]
+    ct = _performance_output(n, performance, c)
     c_diag = 1.0 if performance == "x_tilde" else 0.0
+    q_ep = c.T @ c if performance == "tracking" else np.eye(n)  # C~' C~ on the e_p block
+    w = np.eye(n) if omega_weight is None else np.asarray(omega_weight, dtype=float)
     i_n = np.eye(n)
     f_obs = f if fault_aware else np.eye(p_out)
     c_obs = f_obs @ c
@@ -460,10 +488,10 @@ def fixed_k_synthesis(
                 he(p1 @ t1i @ a @ t1 - z @ c_obs @ t1) + c_diag * t1.T @ t1,
                 z @ coupling @ t2 - k1.T @ b2.T @ p2,
                 z @ coupling @ t3,
-                p1 @ t1i,
+                p1 @ t1i @ w,
                 np.zeros((n, mb)),
             ],
-            [None, he(p2 @ t2i @ acl @ t2) + t2.T @ t2, p2 @ t2i @ (a - am) @ t3, p2 @ t2i, -p2 @ t2i @ bm],
+            [None, he(p2 @ t2i @ acl @ t2) + t2.T @ q_ep @ t2, p2 @ t2i @ (a - am) @ t3, p2 @ t2i @ w, -p2 @ t2i @ bm],
             [None, None, he(p3 @ t3i @ am @ t3) + c_diag * t3.T @ t3, np.zeros((n, n)), p3 @ t3i @ bm],
             [None, None, None, -gamma * i_n, np.zeros((n, mb))],
             [None, None, None, None, -gamma * np.eye(mb)],
@@ -480,7 +508,7 @@ def fixed_k_synthesis(
     l = t1 @ np.linalg.solve(p1.value, z.value)
     eta_cert = float(np.sqrt(gamma.value))
     at, bt = closed_loop(plant, am, bm, f, k, l, f_design=f if fault_aware else None)
-    ct = _performance_output(n, performance)
+    bt = bt @ np.block([[w, np.zeros((n, mb))], [np.zeros((mb, n)), np.eye(mb)]])
     verification = _verify(at, bt, ct, eta_cert)
     verification.update(
         lmi21_max_eig_rel=_relative_max_eig(lmi.value),
@@ -488,7 +516,7 @@ def fixed_k_synthesis(
     )
     verification["observer_poles_max_abs"] = float(np.max(np.abs(np.linalg.eigvals(a - l @ c_obs))))
     block_certified = verification["lmi21_max_eig_rel"] < CERTIFICATE_REL_TOL and verification["P_min_eig"] > 0
-    notes = [f"performance={performance}", f"fault_aware={fault_aware}"]
+    notes = [f"performance={performance}", f"fault_aware={fault_aware}", f"omega_weight={np.diag(w).tolist()}"]
     if not verification["closed_loop_hurwitz"]:
         raise SynthesisInfeasible("verification", f"{what}: the closed loop (19) is not Hurwitz {verification}")
     # Certify the gains with Theorem 1 (21), full P~, on the balanced loop; when the
@@ -555,9 +583,17 @@ def design_observer_ftc(
     performance: str = "x_tilde",
     lqr_r: float = 1.0,
     observer_radius: float = 10.0,
+    weighted: bool = False,
+    lqr_q_output: float = 0.0,
     solver: LMISolver | None = None,
 ) -> ObserverFTCDesign:
     """Design seed 000's controller from the env's own linearization.
+
+    ``weighted=True`` is the physically weighted variant (not in seed 000): ``omega`` weighted
+    by seed 000's amplitudes (:func:`disturbance_weight`) and the h, V tracking errors as the
+    performance output (``performance`` is then ignored); Theorem 2 is not formulated for it,
+    so only the second route runs. ``lqr_q_output`` adds ``q C' C`` to the LQR's ``Q = I``:
+    with the tracking errors as the performance output, the state feedback weights them too.
 
     1. Theorem 2 (corrected) at ``F = diag(f_design)`` with eta minimized; on our vehicle it is
        infeasible and the :class:`SynthesisInfeasible` message is kept in the design.
@@ -576,16 +612,20 @@ def design_observer_ftc(
     """
     plant = ScaledPlant.from_env(env)
     n, m = plant.B.shape
-    km = lqr_gain(plant.A, plant.B, np.eye(n), lqr_r * np.eye(m))
+    q = np.eye(n) + lqr_q_output * plant.C.T @ plant.C
+    km = lqr_gain(plant.A, plant.B, q, lqr_r * np.eye(m))
     am = plant.A - plant.B @ km
     nm = -np.linalg.inv(plant.C @ np.linalg.solve(am, plant.B))
     bm = plant.B @ nm
     f = np.diag(np.asarray(f_design, dtype=float))
-    try:
-        result = theorem2(plant, am, bm, f, performance=performance, solver=solver)
-        return ObserverFTCDesign(plant, result, None, km, nm)
-    except SynthesisInfeasible as err:
-        failure = str(err)
+    if weighted:
+        performance, failure = "tracking", "Theorem 2 is not formulated for the weighted tracking output"
+    else:
+        try:
+            result = theorem2(plant, am, bm, f, performance=performance, solver=solver)
+            return ObserverFTCDesign(plant, result, None, km, nm)
+        except SynthesisInfeasible as err:
+            failure = str(err)
     result = fixed_k_synthesis(
         plant,
         am,
@@ -596,6 +636,7 @@ def design_observer_ftc(
         solver=solver,
         fault_aware=fault_aware,
         observer_radius=observer_radius,
+        omega_weight=disturbance_weight(plant) if weighted else None,
     )
     return ObserverFTCDesign(plant, result, failure, km, nm)
 

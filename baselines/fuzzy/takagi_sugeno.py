@@ -112,8 +112,25 @@ class TSModel:
             b_list.append(np.linalg.solve(tx, b @ tu))
         return cls(np.array(a_list), np.array(b_list), np.array(points), tx, tu, trim.x.copy(), trim.u.copy(), vehicle)
 
+    @classmethod
+    def linear(cls, env: Any) -> TSModel:
+        """A one-rule model: the env's own linearization at trim, in the same scaled coordinates.
+
+        Its weight is 1 everywhere, so a "PDC" design on it is a linear state feedback; used
+        by the robust full-state design (:mod:`baselines.robust`).
+        """
+        base = env.unwrapped
+        vehicle, trim, lm = base.vehicle, base.trim_point, base.linear_model
+        tx = np.diag(vehicle.state_scales)
+        tu = np.diag(base.action_half_range)
+        a = np.linalg.solve(tx, lm.A @ tx)
+        b = np.linalg.solve(tx, lm.B @ tu)
+        return cls(a[None], b[None], trim.x[None].copy(), tx, tu, trim.x.copy(), trim.u.copy(), vehicle)
+
     def weights(self, v: np.ndarray, alpha: np.ndarray) -> np.ndarray:
         """Rule weights at airspeed ``v`` (ft/s) and angle of attack ``alpha`` (rad)."""
+        if len(self.A) == 1:
+            return np.ones(np.broadcast(v, alpha).shape + (1,))
         return memberships(v, alpha, self.x_trim[1], self.x_trim[2])
 
     def blended(self, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
