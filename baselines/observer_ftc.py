@@ -152,6 +152,12 @@ SEED000_OMEGA_AMPLITUDES = np.array([2.0, 3.0, np.radians(0.3), np.radians(0.3),
 
 PERFORMANCE_OUTPUTS = ("x_tilde", "e_p", "tracking")
 
+#: Output weight ``q`` of the weighted design's LQR (``Q = I + q C' C``): the smallest power of 10 for which
+#: the weighted certificate drops below 10 at F = diag(0.5, 0.5) (q = 0, 1, 10 give eta = 27.2, 19.6, 8.7:
+#: law (16) has no integral action, so the constant part of the weighted omega sets a floor that only a
+#: stiffer output loop lowers). Checked in the tests.
+WEIGHTED_LQR_Q_OUTPUT = 10.0
+
 
 def disturbance_weight(plant: ScaledPlant, amplitudes: np.ndarray = SEED000_OMEGA_AMPLITUDES) -> np.ndarray:
     """``W = diag(Tx^-1 a)``: a unit-amplitude scaled input ``omega_s`` maps to seed 000's physical omega.
@@ -687,6 +693,24 @@ class ObserverFTCPolicy(ClassicalPolicy):
         self._phi, self._gamma, self._c, self._d, _ = cont2discrete((a_c, b_c, c_c, d_c), base.control_dt, "bilinear")
         self._ty_inv = np.linalg.inv(p.Ty)
         self._n = 2 * n
+        self._dt = base.control_dt
+
+    def sampled_closed_loop(self, f: np.ndarray, input_gain: float = 1.0) -> np.ndarray:
+        """Transition matrix of the linear loop as this policy flies it, for sensor fault ``f`` (p x p).
+
+        Plant: the scaled linearization held by a zero-order hold over ``control_dt``, with its
+        input scaled by ``input_gain`` (1: exact); controller: the bilinear discretization this
+        policy runs, fed by ``f C x`` (and ``delta = 0``). State ``[x, xi]``.
+        """
+        from scipy.signal import cont2discrete
+
+        p = self.design.plant
+        n, m = p.B.shape
+        phi_p, gamma_p, *_ = cont2discrete((p.A, input_gain * p.B, np.eye(n), np.zeros((n, m))), self._dt, "zoh")
+        n_y = p.C.shape[0]
+        meas = np.asarray(f, dtype=float) @ p.C
+        d_y, gamma_y = self._d[:, :n_y], self._gamma[:, :n_y]
+        return np.block([[phi_p + gamma_p @ d_y @ meas, gamma_p @ self._c], [gamma_y @ meas, self._phi]])
 
     def _initial_state(self) -> np.ndarray:
         return np.zeros(self._n)

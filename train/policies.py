@@ -45,10 +45,24 @@ def _observer_ftc(env: Any, f_design: tuple[float, float], feedforward: bool, na
     return ObserverFTCPolicy(env, design_observer_ftc(env, f_design=f_design), feedforward=feedforward, name=name)
 
 
-def _fuzzy(env: Any, case: str, name: str) -> Any:
+def _fuzzy(env: Any, case: str, name: str, bounded: bool = False) -> Any:
     from baselines.fuzzy.policy import FuzzyPDCPolicy, cached_design
 
-    return FuzzyPDCPolicy(env, cached_design(env, case), name=name)
+    return FuzzyPDCPolicy(env, cached_design(env, case, bounded=bounded), name=name)
+
+
+def _observer_weighted(env: Any) -> Any:
+    from baselines.observer_ftc import WEIGHTED_LQR_Q_OUTPUT, ObserverFTCPolicy, design_observer_ftc
+
+    design = design_observer_ftc(env, weighted=True, lqr_q_output=WEIGHTED_LQR_Q_OUTPUT)
+    return ObserverFTCPolicy(env, design, name="observer_ftc_weighted")
+
+
+def _robust(env: Any) -> Any:
+    from baselines.fuzzy.policy import FuzzyPDCPolicy
+    from baselines.robust import robust_design
+
+    return FuzzyPDCPolicy(env, robust_design(env), name="robust_state_feedback")
 
 
 def _lqr(env: Any) -> Any:
@@ -62,8 +76,12 @@ _FACTORIES = {
     "observer_ftc_ff": lambda env: _observer_ftc(env, (0.5, 0.5), True, "observer_ftc_ff"),
     "observer_nominal": lambda env: _observer_ftc(env, (1.0, 1.0), False, "observer_nominal"),
     "lqr_integral": _lqr,
-    "fuzzy_reliable_actuator": lambda env: _fuzzy(env, "actuator", "fuzzy_reliable_actuator"),
-    "fuzzy_nominal": lambda env: _fuzzy(env, "nominal", "fuzzy_nominal"),
+    "fuzzy_reliable_actuator": lambda env: _fuzzy(env, "actuator", "fuzzy_reliable_actuator", bounded=True),
+    "fuzzy_nominal": lambda env: _fuzzy(env, "nominal", "fuzzy_nominal", bounded=True),
+    "fuzzy_reliable_actuator_paper": lambda env: _fuzzy(env, "actuator", "fuzzy_reliable_actuator_paper"),
+    "fuzzy_nominal_paper": lambda env: _fuzzy(env, "nominal", "fuzzy_nominal_paper"),
+    "observer_ftc_weighted": _observer_weighted,
+    "robust_state_feedback": _robust,
 }
 
 #: Built-in classical policies.
@@ -89,14 +107,43 @@ BUILTIN: dict[str, PolicySpec] = {
     ),
     "fuzzy_reliable_actuator": PolicySpec(
         "fuzzy_reliable_actuator",
-        "Seed 001 T-S fuzzy reliable PDC controller, Theorem 1 (actuator factors in [0.6, 1], rho = 2, "
-        "Omega = 1e-4 I); no certificate was found for Theorem 2 (sensor faults) on this vehicle",
+        "Seed 001 T-S fuzzy reliable PDC controller, Theorem 1 (actuator factors in [0.6, 1], rho = 2) with "
+        "bounded gains: decay rate 0.1 1/s, 20 Hz sampled-loop region, input ellipsoid (X >= I, u_max twice the "
+        "smallest feasible)",
         {"observation": "full"},
         ("crm_rigid", "crm_flexible"),
     ),
     "fuzzy_nominal": PolicySpec(
         "fuzzy_nominal",
-        "Seed 001 nominal fuzzy PDC controller (Theorem 1 with F_a = I), the comparison seed 001 makes",
+        "Seed 001 nominal fuzzy PDC controller (Theorem 1 with F_a = I) with the same bounds as "
+        "fuzzy_reliable_actuator, the comparison seed 001 makes",
+        {"observation": "full"},
+        ("crm_rigid", "crm_flexible"),
+    ),
+    "fuzzy_reliable_actuator_paper": PolicySpec(
+        "fuzzy_reliable_actuator_paper",
+        "Seed 001 Theorem 1 exactly as published (actuator factors in [0.6, 1], rho = 2, Omega = 1e-4 I): "
+        "unbounded gains that saturate the inputs at 20 Hz",
+        {"observation": "full"},
+        ("crm_rigid", "crm_flexible"),
+    ),
+    "fuzzy_nominal_paper": PolicySpec(
+        "fuzzy_nominal_paper",
+        "Seed 001 nominal fuzzy PDC controller exactly as published (Theorem 1 with F_a = I, unbounded gains)",
+        {"observation": "full"},
+        ("crm_rigid", "crm_flexible"),
+    ),
+    "observer_ftc_weighted": PolicySpec(
+        "observer_ftc_weighted",
+        "Seed 000 observer-based FTC at F = diag(0.5, 0.5), H-infinity certificate with omega weighted by seed "
+        "000's amplitudes and the h, V tracking errors as output (eta < 10); Hurwitz only near f = 0.5",
+        {"observation": "outputs"},
+        ("crm_rigid",),
+    ),
+    "robust_state_feedback": PolicySpec(
+        "robust_state_feedback",
+        "Robust state feedback with integral action certified over actuator effectiveness [0.5, 1]^2: decay "
+        "0.1 1/s, H-infinity rho = 2, 20 Hz sampled loop and input ellipsoid (full state measured)",
         {"observation": "full"},
         ("crm_rigid", "crm_flexible"),
     ),

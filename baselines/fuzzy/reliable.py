@@ -227,7 +227,9 @@ def synthesize(
                 if case == "actuator":
                     head = [[sym + eps * b[i] @ j_mat @ b[i].T, y[j].T @ j_mat], [None, -eps * j_mat]]
                 elif case == "sensor":
-                    head = [[sym + eps * b[i] @ v[j] @ b[i].T, x], [None, -eps * np.linalg.inv(j_mat)]]
+                    # congruence diag(I, J_s^1/2) on [X; -eps J_s^-1]: a narrow fault interval puts
+                    # 1/J_s (200 for [0.99, 1]) on the diagonal, and Clarabel then fails numerically
+                    head = [[sym + eps * b[i] @ v[j] @ b[i].T, x @ np.sqrt(j_mat)], [None, -eps * np.eye(na)]]
                 else:
                     head = [[sym]]
                 k = len(head)
