@@ -58,6 +58,12 @@ def _observer_weighted(env: Any) -> Any:
     return ObserverFTCPolicy(env, design, name="observer_ftc_weighted")
 
 
+def _active(env: Any) -> Any:
+    from baselines.active import SensorGainEstimatingLQR
+
+    return SensorGainEstimatingLQR(env)
+
+
 def _robust(env: Any) -> Any:
     from baselines.fuzzy.policy import FuzzyPDCPolicy
     from baselines.robust import robust_design
@@ -82,6 +88,7 @@ _FACTORIES = {
     "fuzzy_nominal_paper": lambda env: _fuzzy(env, "nominal", "fuzzy_nominal_paper"),
     "observer_ftc_weighted": _observer_weighted,
     "robust_state_feedback": _robust,
+    "active_sensor_gain_lqr": _active,
 }
 
 #: Built-in classical policies.
@@ -144,6 +151,13 @@ BUILTIN: dict[str, PolicySpec] = {
         "robust_state_feedback",
         "Robust state feedback with integral action certified over actuator effectiveness [0.5, 1]^2: decay "
         "0.1 1/s, H-infinity rho = 2, 20 Hz sampled loop and input ellipsoid (full state measured)",
+        {"observation": "full"},
+        ("crm_rigid", "crm_flexible"),
+    ),
+    "active_sensor_gain_lqr": PolicySpec(
+        "active_sensor_gain_lqr",
+        "Active FTC: h and V sensor gains estimated online from kinematic and airspeed redundancies (assumes "
+        "healthy alpha, theta, q sensors and actuators), measurements corrected, LQR with integral action",
         {"observation": "full"},
         ("crm_rigid", "crm_flexible"),
     ),

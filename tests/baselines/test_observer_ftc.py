@@ -143,3 +143,64 @@ def test_policy_is_deterministic_and_resets(env, ftc):
 def test_lqr_requires_full_observation(env):
     with pytest.raises(ValueError, match="observation='full'"):
         LQRIntegralPolicy(env)
+
+
+def test_disturbance_weight_is_the_envs_seed000_amplitude(env):
+    from baselines.observer_ftc import disturbance_weight
+    from hv_envs.tasks import Disturbance, disturbance_derivative
+
+    v_trim = env.unwrapped.trim_point.x[1]
+    d = Disturbance("seed000")
+    sin_peak = disturbance_derivative(d, np.pi / 2, v_trim, 5)  # sin t = 1, cos t = 0
+    cos_peak = disturbance_derivative(d, 0.0, v_trim, 5)  # cos t = 1
+    physical = np.maximum(np.abs(sin_peak), np.abs(cos_peak))
+    plant = ScaledPlant.from_env(env)
+    np.testing.assert_allclose(np.diag(disturbance_weight(plant)), physical / np.diag(plant.Tx), rtol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def weighted(env):
+    from baselines.observer_ftc import WEIGHTED_LQR_Q_OUTPUT
+
+    return design_observer_ftc(env, weighted=True, lqr_q_output=WEIGHTED_LQR_Q_OUTPUT)
+
+
+def test_weighted_design_certifies_below_10_checked_by_its_own_norm(env, weighted):
+    from baselines.lmi import sigma_max
+    from baselines.observer_ftc import closed_loop, disturbance_weight
+
+    r = weighted.result
+    assert r.certificate["eta"] < 10
+    assert r.verification["hinf_norm"] <= r.certificate["eta"] * (1 + 1e-6)
+    g, p = r.gains, weighted.plant
+    at, bt = closed_loop(p, g["Am"], g["Bm"], g["F"], g["K"], g["L"], f_design=g["F_obs"])
+    bt = bt @ np.block([[disturbance_weight(p), np.zeros((5, 2))], [np.zeros((2, 5)), np.eye(2)]])
+    ct = np.hstack([np.zeros((2, 5)), p.C, np.zeros((2, 5))])
+    sweep = max(sigma_max(at, bt, ct, np.zeros((2, 7)), w) for w in np.logspace(-4, 3, 400))
+    assert sweep <= r.verification["hinf_norm"] * (1 + 1e-9)
+    assert sweep == pytest.approx(r.verification["hinf_norm"], rel=1e-3)
+
+
+def test_weighted_output_weight_is_the_smallest_decade_below_10(env):
+    from baselines.observer_ftc import WEIGHTED_LQR_Q_OUTPUT
+
+    below = design_observer_ftc(env, weighted=True, lqr_q_output=WEIGHTED_LQR_Q_OUTPUT / 10)
+    assert below.result.certificate["eta"] >= 10
+
+
+def test_policies_sampled_loops_are_stable_at_the_design_fault(env, ftc, weighted):
+    for design in (ftc, weighted):
+        phi = ObserverFTCPolicy(env, design).sampled_closed_loop(0.5 * np.eye(2))
+        assert np.max(np.abs(np.linalg.eigvals(phi))) < 1
+    # an input gain error is modelled: a zero input gain leaves the unstable airframe open loop
+    assert np.max(np.abs(np.linalg.eigvals(ObserverFTCPolicy(env, ftc).sampled_closed_loop(0.5 * np.eye(2), 0.0)))) > 1
+
+
+def test_gain_margin_ceiling_uses_a_true_rhp_zero(env):
+    from train.reproduce import gain_margin_ceiling
+
+    plant = ScaledPlant.from_env(env)
+    pole, zero, ceiling = gain_margin_ceiling(plant)
+    pencil = np.block([[plant.A - zero * np.eye(5), plant.B], [plant.C, np.zeros((2, 2))]])
+    assert np.linalg.svd(pencil, compute_uv=False)[-1] < 1e-8 * np.linalg.norm(pencil)
+    assert pole > 0 and zero > pole and ceiling == pytest.approx((zero / pole) ** 2)

@@ -1,0 +1,148 @@
+r"""Active FTC: estimate the h and V sensor gains online, correct the measurements, fly the LQR with integral action.
+
+What it measures: the full state (``observation="full"``), and its own applied actions.
+
+What it identifies: multiplicative gain faults on the altitude and airspeed sensors,
+``h_meas - h* = f_h (h - h*)`` and ``V_meas - V* = f_V (V - V*)`` (seed 000's ``F``, eq. (8)),
+from two analytic redundancies of the model, over windows of ``window_s``:
+
+* kinematics, ``h_dot = V sin(theta - alpha)``: over a window the measured altitude change is
+  ``f_h`` times the change predicted from the measured pitch and angle of attack,
+  ``sum dt V_trim sin(theta - alpha)`` (the V deviation, under 2 % of V_trim, is neglected);
+* the airspeed row of the linearization, ``V_dot = a_V . x + b_V . u``: the measured airspeed
+  change is ``f_V`` times the change predicted from the corrected state and the applied input.
+
+Each gain is the least-squares ratio of the measured to the predicted changes, with
+exponential forgetting (``forgetting`` per window), clipped to ``[gain_min, gain_max]``; it is
+updated only once the predicted changes carry enough energy (``min_excitation``: at least
+that much squared change summed, ft^2 and (ft/s)^2), so level flight leaves it at 1, and it
+moves only when it changes by more than ``hysteresis`` (no chatter of the correction). The
+corrected measurements ``(h_meas - h*)/f_h`` and ``(V_meas - V*)/f_V`` (and the corrected tracking
+errors for the integrators) feed :class:`~baselines.lqr.LQRIntegralPolicy`'s gains: the
+reconfiguration.
+
+Assumptions, and what it cannot identify: the alpha, theta and q sensors are healthy (both
+redundancies use them), and so are the actuators (the V redundancy uses the applied input);
+faults other than a gain on h or V (biases, drifts, frozen sensors, actuator faults) are not
+identified and leave the estimates near 1 or biased; the linear V redundancy degrades far from
+trim. With no fault it behaves as ``lqr_integral`` once the estimates settle at 1.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from baselines.lqr import LQRIntegralPolicy
+from baselines.observer_ftc import ScaledPlant
+
+__all__ = ["SensorGainEstimatingLQR"]
+
+
+class SensorGainEstimatingLQR(LQRIntegralPolicy):
+    """LQR with integral action on measurements corrected by online h, V sensor-gain estimates (module docstring).
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        Full observation (``observation="full"``).
+    window_s : float, s
+        Length of the windows over which changes are compared.
+    forgetting : float
+        Forgetting factor per window, in (0, 1].
+    min_excitation : float
+        Summed squared predicted change (scaled units: 1000 ft, 100 ft/s) before an estimate moves.
+    hysteresis : float
+        Smallest change of an estimate that is applied.
+    gain_min, gain_max : float
+        Range of the estimates.
+    name : str
+        Leaderboard name.
+    """
+
+    def __init__(
+        self,
+        env: Any,
+        window_s: float = 1.0,
+        forgetting: float = 0.99,
+        min_excitation: float = 1e-3,
+        hysteresis: float = 0.02,
+        gain_min: float = 0.2,
+        gain_max: float = 2.0,
+        name: str = "active_sensor_gain_lqr",
+    ) -> None:
+        super().__init__(env, name=name)
+        for label, value, ok in (
+            ("window_s", window_s, window_s > 0),
+            ("forgetting", forgetting, 0 < forgetting <= 1),
+            ("min_excitation", min_excitation, min_excitation > 0),
+            ("hysteresis", hysteresis, hysteresis >= 0),
+            ("gain_min", gain_min, 0 < gain_min < 1),
+            ("gain_max", gain_max, gain_max > 1),
+        ):
+            if not (np.isfinite(value) and ok):
+                raise ValueError(f"{label}={value!r} is not allowed (see the SensorGainEstimatingLQR docstring)")
+        base = env.unwrapped
+        plant = ScaledPlant.from_env(env)
+        self._steps = max(1, int(round(window_s / base.control_dt)))
+        self._forgetting = forgetting
+        self._min_excitation = min_excitation
+        self._hysteresis = hysteresis
+        self._range = (gain_min, gain_max)
+        trim = base.trim_point.x
+        self._theta, self._alpha = self.states.index("theta"), self.states.index("alpha")
+        self._v_trim_scaled = trim[1] / plant.Tx[0, 0]  # V_trim in scaled altitude units per s
+        self._gamma_trim = trim[self._theta] - trim[self._alpha]
+        self._angle_scale = plant.Tx[self._theta, self._theta]  # rad per scaled angle unit
+        self._a_v, self._b_v = plant.A[1], plant.B[1]
+
+    def gain_estimates(self, index: int = 0) -> np.ndarray:
+        """Current estimates ``[f_h, f_V]`` for environment ``index`` (ones before the first step)."""
+        return self._states[index]["gains"].copy() if index < len(self._states) else np.ones(2)
+
+    def _initial_state(self) -> dict[str, Any]:
+        return {
+            "integral": np.zeros(self._p),
+            "gains": np.ones(2),
+            "num": np.zeros(2),
+            "den": np.zeros(2),
+            "window_meas": None,
+            "window_pred": np.zeros(2),
+            "step": 0,
+            "last_u": np.zeros(2),
+        }
+
+    def _act(self, observation: np.ndarray, state: dict[str, Any]):
+        raw = self.reader.measured(observation, self.states) * self._tx_inv
+        x = raw.copy()
+        x[:2] = raw[:2] / state["gains"]
+        self._accumulate(state, raw, x)
+        ref = self.reader.reference(observation) * self._ty_inv
+        error = x[:2] - ref
+        u = np.clip(-self._kx @ x - self._ki @ state["integral"], -1.0, 1.0)
+        state["integral"] = state["integral"] + self._dt * error
+        state["last_u"] = u
+        return u, state
+
+    def _accumulate(self, state: dict[str, Any], raw: np.ndarray, x: np.ndarray) -> None:
+        """Add this step's predicted h and V changes; at a window's end, update the gain estimates."""
+        if state["window_meas"] is None:
+            state["window_meas"] = raw[:2].copy()
+            return
+        gamma = self._gamma_trim + self._angle_scale * (x[self._theta] - x[self._alpha])
+        h_rate = self._v_trim_scaled * np.sin(gamma)
+        v_rate = self._a_v @ x + self._b_v @ state["last_u"]
+        state["window_pred"] += self._dt * np.array([h_rate, v_rate])
+        state["step"] += 1
+        if state["step"] < self._steps:
+            return
+        measured = raw[:2] - state["window_meas"]
+        predicted = state["window_pred"]
+        state["num"] = self._forgetting * state["num"] + measured * predicted
+        state["den"] = self._forgetting * state["den"] + predicted**2
+        excited = state["den"] > self._min_excitation
+        estimate = np.clip(state["num"] / np.where(excited, state["den"], 1.0), *self._range)
+        move = excited & (np.abs(estimate - state["gains"]) > self._hysteresis)
+        state["gains"] = np.where(move, estimate, state["gains"])
+        state["window_meas"], state["window_pred"], state["step"] = raw[:2].copy(), np.zeros(2), 0
