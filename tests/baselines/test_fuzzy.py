@@ -61,11 +61,13 @@ def test_ts_model_approximates_the_vector_field_inside_the_box(ts):
     assert np.median(errors) < 0.1
 
 
-def test_theorem1_gains_stabilize_local_and_blended_loops(actuator_design):
+def test_theorem1_gains_stabilize_local_and_blended_loops_but_not_when_sampled(actuator_design):
     r = actuator_design.result
     assert r.verification["lemma3_max_eig"] < 0 and r.verification["X_min_eig"] > 0
     check = reliable.closed_loop_check(actuator_design, n_grid=5)
-    assert check["stable"], check
+    assert check["local_max_real"] < 0 and check["blended_max_real"] < 0, check
+    # the published LMIs bound no gain: poles of hundreds of rad/s, unstable at the 0.05 s control period
+    assert check["fastest_local_pole"] > 100 and check["sampled_spectral_radius"] > 1 and not check["stable"]
     assert r.compile_time_s > 0 and r.solve_time_s > 0
 
 
