@@ -1,14 +1,14 @@
 """Regenerate the papers' figures from our models and controllers, and check their claims.
 
-    python -m train.reproduce seed000 | seed001 | active | all [--seeds N] [--out DIR]
+    python -m train.reproduce seed000 | seed001 | references | all [--seeds N] [--out DIR]
 
 ``seed000`` (Gao, Lin, Cao): Figs. 1–4, altitude and velocity tracking and their errors under
 ``F = diag(0.5, 0.5)``. ``seed001`` (Hu et al.): Figs. 4–9, tracking, alpha and theta, and the
 inputs, fuzzy reliable against nominal, under actuator faults and under sensor faults. Each
 writes PNGs and ``report.md`` into ``results/reproduce/<seed>/``: every claim of the paper
-with the number that supports or contradicts it on our model. ``active``: the active FTC
-(:mod:`baselines.active`) against ``lqr_integral`` on its fault family, the design faults and
-validation scenarios.
+with the number that supports or contradicts it on our model. ``references``: the robust state
+feedback (:mod:`baselines.robust`) and the active FTC (:mod:`baselines.active`) against
+``lqr_integral``.
 """
 
 from __future__ import annotations
@@ -547,7 +547,7 @@ def seed001(out: Path, seeds: int) -> Path:
     vehicles = {"flexible": "FlexibleHypersonicActuatorFault-v0", "rigid": "HypersonicActuatorFault-v0"}
     designs, policies, checks = {}, {}, {}
     for vehicle, env_id in vehicles.items():
-        design_env = gym.make(env_id)
+        design_env = gym.make(env_id, observation="full")
         for label, case, bounded in SEED001_CONTROLLERS:
             design = cached_design(design_env, case, bounded=bounded)
             designs[(vehicle, label)] = design
@@ -565,7 +565,7 @@ def seed001(out: Path, seeds: int) -> Path:
         for label, _, _ in SEED001_CONTROLLERS:
             metrics = []
             for seed in range(seeds):
-                log, trace, _ = _fly(env_id, policies[(vehicle, label)], seed, scenario=scenario)
+                log, trace, _ = _fly(env_id, policies[(vehicle, label)], seed, scenario=scenario, observation="full")
                 metrics.append(_episode_row(log))
                 if seed == 0 and label != "nominal, paper":
                     traces[label] = (log, trace)
@@ -579,7 +579,7 @@ def seed001(out: Path, seeds: int) -> Path:
     fit_lines, fit_figure = ts_fit(designs[("flexible", "reliable, paper")].ts, out)
     figures.append(fit_figure)
     paper = designs[("flexible", "reliable, paper")]
-    fast_env = gym.make(vehicles["flexible"], scenario="seed001_actuator_gain", control_dt=0.01)
+    fast_env = gym.make(vehicles["flexible"], scenario="seed001_actuator_gain", control_dt=0.01, observation="full")
     fast = _episode_row(run_episode(fast_env, FuzzyPDCPolicy(fast_env, paper, "reliable"), 0)[0])
     interval_lines, widest = theorem2_intervals(gym.make(vehicles["rigid"], observation="full"))
     if widest is None:
@@ -723,6 +723,102 @@ def _plot_seed001(plt: Any, traces: dict[str, tuple[Any, dict[str, Any]]], path:
     return path
 
 
+def robust_validation_scenarios() -> list[Any]:
+    """Validation scenarios of the robust design (not on the leaderboard): actuator effectiveness at box corners."""
+    from hv_envs.faults.scenarios import Scenario
+    from hv_envs.faults.spec import FaultSpec
+
+    out = []
+    for f_phi, f_e in ((0.5, 0.5), (0.5, 1.0), (1.0, 0.5)):
+        faults = (
+            FaultSpec("actuator", "Phi", "gain", magnitude=f_phi),
+            FaultSpec("actuator", "delta_e", "gain", magnitude=f_e),
+        )
+        out.append(
+            Scenario(
+                f"validation_actuator_{f_phi:g}_{f_e:g}",
+                f"Phi, delta_e effectiveness {f_phi:g}, {f_e:g}",
+                "design",
+                faults,
+            )
+        )
+    return out
+
+
+def _robust_lines(seeds: int) -> list[str]:
+    """Certificate and flights of ``robust_state_feedback`` on both vehicles, against ``lqr_integral``."""
+    from baselines.fuzzy.policy import FuzzyPDCPolicy
+    from baselines.fuzzy.reliable import BOUNDED_DECAY_RATE
+    from baselines.lqr import LQRIntegralPolicy
+    from baselines.observer_ftc import ScaledPlant
+    from baselines.robust import robust_design, verify_robust_design
+    from hv_envs.faults.scenarios import get_scenario
+
+    lines = [
+        "## Robust state feedback (`robust_state_feedback`)",
+        "",
+        "Seed 001's Theorem 1 on the one-rule model (the linearization at trim) with the bounded design's constraints, "
+        "over actuator effectiveness [0.5, 1]^2 (`baselines/robust.py`). Verified without the LMI on a 6 x 6 grid of "
+        "the box: largest real part of A + B F K, spectral radius of the loop sampled at 0.05 s, H-infinity norm "
+        "(Hamiltonian iteration) from w to Omega^1/2 y against rho. The LQR reference's slowest closed-loop mode is "
+        "shown for comparison.",
+        "",
+        "| vehicle | certified decay (1/s) | max real part over the box (1/s) | lqr_integral slowest mode (1/s) | "
+        "sampled spectral radius | H-inf norm max / rho | abs(K) | u_max | solve (s) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    flights = []
+    scenarios = [
+        (get_scenario("seed001_actuator_gain"), seeds),
+        *[(s, 1) for s in robust_validation_scenarios()],
+        (get_scenario("nominal"), 1),
+    ]
+    for vehicle, env_id in (
+        ("rigid", "HypersonicActuatorFault-v0"),
+        ("flexible", "FlexibleHypersonicActuatorFault-v0"),
+    ):
+        env = gym.make(env_id, observation="full")
+        design = robust_design(env)
+        check = verify_robust_design(design)
+        lqr = LQRIntegralPolicy(env)
+        plant = ScaledPlant.from_env(env)
+        n, p = plant.A.shape[0], plant.C.shape[0]
+        a_aug = np.block([[plant.A, np.zeros((n, p))], [plant.C, np.zeros((p, p))]])
+        b_aug = np.vstack([plant.B, np.zeros((p, plant.B.shape[1]))])
+        lqr_slowest = float(np.max(np.linalg.eigvals(a_aug - b_aug @ np.hstack([lqr._kx, lqr._ki])).real))
+        lines.append(
+            f"| {vehicle} | {BOUNDED_DECAY_RATE:g} | {check['max_real']:.4f} | {lqr_slowest:.4f} | "
+            f"{check['sampled_spectral_radius']:.4f} | {check['hinf_norm_max']:.3f} / {check['rho']:g} | "
+            f"{check['gain_norm']:.1f} | "
+            f"{design.result.certificate['input_bound']:.1f} | {design.result.solve_time_s:.2f} |"
+        )
+        robust = FuzzyPDCPolicy(env, design, "robust_state_feedback")
+        for scenario, n_seeds in scenarios:
+            cells = []
+            for policy in (lqr, robust):
+                m = [
+                    _episode_row(_fly(env_id, policy, s, scenario=scenario, observation="full")[0])
+                    for s in range(n_seeds)
+                ]
+                dep = sum(x["departed"] for x in m)
+                cells.append(
+                    f"{np.mean([x['nmae_h'] for x in m]):.3f} / {np.mean([x['nmae_V'] for x in m]):.3f}"
+                    f" ({dep}/{len(m)} departed, saturation {np.mean([x['saturation_fraction'] for x in m]):.2f})"
+                )
+            flights.append(f"| {vehicle} | {scenario.name} | {cells[0]} | {cells[1]} |")
+    return [
+        *lines,
+        "",
+        f"Flights (`seed001_actuator_gain` on {seeds} seeds; the validation corners of the box, defined in "
+        "`robust_validation_scenarios` and not on the leaderboard, once):",
+        "",
+        "| vehicle | scenario | lqr_integral nMAE h / V | robust_state_feedback nMAE h / V |",
+        "|---|---|---|---|",
+        *flights,
+        "",
+    ]
+
+
 def active_validation_scenarios() -> list[Any]:
     """Validation scenarios of the active FTC (not on the leaderboard): h, V sensor gains on seed 001's climb."""
     from hv_envs.faults.scenarios import Scenario
@@ -737,8 +833,8 @@ def active_validation_scenarios() -> list[Any]:
     return out
 
 
-def active(out: Path, seeds: int) -> Path:
-    """The active FTC against ``lqr_integral``: targeted fault family, design faults, validation scenarios."""
+def references(out: Path, seeds: int) -> Path:
+    """The full-observation references against ``lqr_integral``: the robust state feedback and the active FTC."""
     from baselines.active import SensorGainEstimatingLQR
     from baselines.lqr import LQRIntegralPolicy
     from hv_envs.faults.scenarios import get_scenario
@@ -758,9 +854,14 @@ def active(out: Path, seeds: int) -> Path:
         ("no fault", "nominal", get_scenario("nominal"), 1),
     ]
     lines = [
-        "# Active FTC (`active_sensor_gain_lqr`) against `lqr_integral`",
+        "# Full-observation references against `lqr_integral`",
         "",
-        "Regenerated by `python -m train.reproduce active`. Full-observation track only: the estimator needs the "
+        "Regenerated by `python -m train.reproduce references`.",
+        "",
+        *_robust_lines(seeds),
+        "## Active FTC (`active_sensor_gain_lqr`)",
+        "",
+        "Full-observation track only: the estimator needs the "
         "alpha and theta measurements (on the outputs-only track it does not apply). Scenarios without a random "
         f"element are flown once (their seeds agree); those with drawn factors on {seeds} seeds. The estimator's "
         "settings are its defaults, fixed before these flights; the validation scenarios are defined in "
@@ -800,25 +901,26 @@ def active(out: Path, seeds: int) -> Path:
                 f"{scores[1]:.3f} | {estimates[0]:.3f}, {estimates[1]:.3f} |"
             )
     lines.append("")
-    return _write_report(out, lines, "Figures", [])
+    return _write_report(out, lines, "", [])
 
 
 def _write_report(out: Path, lines: list[str], label: str, figures: list[Path]) -> Path:
     """Close a report with its list of figures and write ``out/report.md``."""
     report = out / "report.md"
-    report.write_text("\n".join([*lines, f"{label}: " + ", ".join(f"`{p.name}`" for p in figures), ""]))
+    closing = [f"{label}: " + ", ".join(f"`{p.name}`" for p in figures)] if figures else []
+    report.write_text("\n".join([*lines, *closing, ""]))
     return report
 
 
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("paper", choices=["seed000", "seed001", "active", "all"])
+    parser.add_argument("paper", choices=["seed000", "seed001", "references", "all"])
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "reproduce")
     args = parser.parse_args(argv)
-    for paper in ("seed000", "seed001", "active") if args.paper == "all" else (args.paper,):
-        report = {"seed000": seed000, "seed001": seed001, "active": active}[paper](args.out / paper, args.seeds)
+    for paper in ("seed000", "seed001", "references") if args.paper == "all" else (args.paper,):
+        report = {"seed000": seed000, "seed001": seed001, "references": references}[paper](args.out / paper, args.seeds)
         print(f"wrote {report}")
 
 
