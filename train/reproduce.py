@@ -56,7 +56,14 @@ def _box(lo: float, hi: float, k: int) -> list[np.ndarray]:
 
 
 def continuation_search(
-    plant: Any, am: np.ndarray, bm: np.ndarray, boxes: list[tuple[float, float]], z0: np.ndarray, grid: int = 3
+    plant: Any,
+    am: np.ndarray,
+    bm: np.ndarray,
+    boxes: list[tuple[float, float]],
+    z0: np.ndarray,
+    grid: int = 5,
+    restarts: int = 3,
+    maxiter: int = 4000,
 ) -> tuple[np.ndarray, list[float]]:
     """Gains ``(K, L)`` of seed 000's observer (15) and law (16) by Nelder-Mead, warm-started box after box.
 
@@ -70,13 +77,13 @@ def continuation_search(
     z, history = np.asarray(z0, dtype=float), []
     for lo, hi in boxes:
         faults = _box(lo, hi, grid if hi > lo else 1)
-        for _ in range(3):
+        for _ in range(restarts):
             res = minimize(
                 _worst_abscissa,
                 z,
                 args=(plant, am, bm, faults),
                 method="Nelder-Mead",
-                options={"maxiter": 3000, "xatol": 1e-9, "fatol": 1e-12},
+                options={"maxiter": maxiter, "xatol": 1e-9, "fatol": 1e-12},
             )
             z = res.x
         history.append(float(res.fun))
@@ -175,10 +182,10 @@ def seed000(out: Path, seeds: int) -> Path:
             lqr_gain(plant.A.T, plant.C.T, np.eye(n), np.eye(2)).T.ravel(),
         ]
     )
-    z_point, point_history = continuation_search(plant, am, bm, [(f, f) for f in np.arange(1.0, 0.49, -0.1)], z0)
-    z_box, box_history = continuation_search(
-        plant, am, bm, [(0.5, hi) for hi in (0.6, 0.7, 0.8, 0.9, 1.0)], z_point, grid=5
-    )
+    points = [(f, f) for f in np.round(np.arange(1.0, 0.49, -0.05), 2)]
+    z_point, point_history = continuation_search(plant, am, bm, points, z0, restarts=2, maxiter=3000)
+    boxes = [(0.5, hi) for hi in (0.5, 0.6, 0.7, 0.8, 0.9, 1.0)]
+    z_box, _ = continuation_search(plant, am, bm, boxes, z_point)
     fine = _box(0.5, 1.0, 21)
     searched = _searched_design(ftc, z_box)
     policies = {
@@ -228,6 +235,7 @@ def seed000(out: Path, seeds: int) -> Path:
     except SynthesisInfeasible as err:
         at_08 = f"infeasible (status {err.status!r})"
     pole, zero, ceiling = gain_margin_ceiling(plant)
+    box_worst = _worst_abscissa(z_box, plant, am, bm, fine)
     fragility = {g: _worst_abscissa(z_box, replace(plant, B=g * plant.B), am, bm, fine) for g in (0.99, 1.01)}
     searched_policy = policies["seed 000 observer, searched over [0.5, 1]^2"]
     searched_radius = max(
@@ -271,13 +279,10 @@ def seed000(out: Path, seeds: int) -> Path:
         f"(19) max real part {v['closed_loop_max_real']:.4f} |",
         "| Remark 3: the same controller works for F = I and F != I | **not for these designs**: the F_d = 0.5 design "
         f"keeps (19) Hurwitz only for f in [{min(diag_ftc):.2f}, {max(diag_ftc):.2f}] (f_h = f_V); the nominal design "
-        f"only for f in [{min(diag_nom):.2f}, {max(diag_nom):.2f}]. **On the linearization such a controller exists**: "
-        f"seed 000's own observer structure, searched over growing boxes up to [0.5, 1]^2, reaches worst spectral "
-        f"abscissa {_worst_abscissa(z_box, plant, am, bm, fine):+.3f} on a 21 x 21 grid of independent f_h, f_V; "
-        f"and the gain-margin ceiling (z/p)^2 = ({zero:.3f}/{pole:.3f})^2 = {ceiling:.2f} of the RHP pole and zero is "
-        "above "
-        "the 2 that f in [0.5, 1] needs, so no impossibility follows from it. **But it is not flyable** (next row) |",
-        f"| (fragility of that robust design) | its gains are {abs(k_searched[0, 1]):.0f} (Phi) and "
+        f"only for f in [{min(diag_nom):.2f}, {max(diag_nom):.2f}]. {_robust_search_text(box_worst)}; the gain-margin "
+        f"ceiling (z/p)^2 = ({zero:.3f}/{pole:.3f})^2 = {ceiling:.2f} of the RHP pole and zero is above the 2 that "
+        "f in [0.5, 1] needs, so no impossibility follows from it |",
+        f"| fragility of the searched design | its gains are {abs(k_searched[0, 1]):.0f} (Phi) and "
         f"{abs(k_searched[1, 1]):.0f} (delta_e) action units per 100 ft/s of V error, "
         f"{abs(k_searched[0, 0]):.0f} and {abs(k_searched[1, 0]):.0f} per 1000 ft of h (the action range is +/-1); "
         f"an input gain of 0.99 / 1.01 gives worst abscissa {fragility[0.99]:+.3f} / {fragility[1.01]:+.3f} over "
@@ -317,6 +322,20 @@ def seed000(out: Path, seeds: int) -> Path:
         "",
     ]
     return _write_report(out, lines, "Figures (seed 0, without the disturbance)", figures)
+
+
+def _robust_search_text(worst: float) -> str:
+    """What the box search shows, whatever its sign."""
+    if worst < 0:
+        return (
+            "**On the linearization such a controller exists**: seed 000's own observer structure, searched over "
+            f"growing boxes up to [0.5, 1]^2 (`continuation_search`), keeps (19) Hurwitz with worst spectral abscissa "
+            f"{worst:+.3f} on a 21 x 21 grid of independent f_h, f_V"
+        )
+    return (
+        "The box search (`continuation_search`) ends at worst spectral abscissa "
+        f"{worst:+.3f} on a 21 x 21 grid of [0.5, 1]^2: it found no robust gains (which proves nothing)"
+    )
 
 
 def _searched_design(template: Any, z: np.ndarray) -> Any:
@@ -621,19 +640,23 @@ def seed001(out: Path, seeds: int) -> Path:
         "input ellipsoid X >= I, [[u_max^2, e_k' Y_i], [*, X]] >= 0 with u_max twice the smallest value the LMIs admit "
         f"(flexible: u_max = {bounded.certificate['input_bound']:.1f} scaled action units).",
         "",
-        "Designs, verified without the LMI (`closed_loop_check`: local loops A_i + B_i F K_j and the blended loop on a "
-        "7 x 7 grid of (V, alpha), actuator factors 0.6, 0.8, 1 per channel; sampled loop at 0.05 s):",
+        "Designs, verified without the LMI (`closed_loop_check`: all pairs A_i + B_i F K_j, which Lemma 3 does not "
+        "require to be stable for i != j, and the blended loop on a 7 x 7 grid of (V, alpha); reliable designs at "
+        "actuator factors 0.6, 0.8, 1 per channel, nominal designs at F = I; the loop sampled at 0.05 s, local i = j "
+        "and blended):",
         "",
-        "| vehicle | design | certificate | abs(K_i) (2-norm) | fastest local pole (rad/s) | slowest local pole "
-        "(1/s) | sampled spectral radius | stable (continuous and sampled) | solve (s) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| vehicle | design | certificate | abs(K_i) (2-norm) | fastest local pole (rad/s) | largest real part, "
+        "pairs A_i + B_i F K_j (1/s) | largest real part, blended (1/s) | sampled spectral radius | stable "
+        "(all three) | solve (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for (vehicle, label), design in designs.items():
         c, r = checks[(vehicle, label)], design.result
         cert = ", ".join(f"{k} {v:.3g}" for k, v in r.certificate.items())
         lines.append(
             f"| {vehicle} | {label} | {cert} | {c['gain_norm_min']:.1f}-{c['gain_norm_max']:.1f} | "
-            f"{c['fastest_local_pole']:.1f} | {c['local_max_real']:.4f} | {c['sampled_spectral_radius']:.4f} | "
+            f"{c['fastest_local_pole']:.1f} | {c['local_max_real']:.4f} | {c['blended_max_real']:.4f} | "
+            f"{c['sampled_spectral_radius']:.4f} | "
             f"{'yes' if c['stable'] else 'no'} | {r.solve_time_s:.1f} |"
         )
     lines += [
@@ -751,7 +774,7 @@ def _robust_lines(seeds: int) -> list[str]:
     from baselines.fuzzy.reliable import BOUNDED_DECAY_RATE
     from baselines.lqr import LQRIntegralPolicy
     from baselines.observer_ftc import ScaledPlant
-    from baselines.robust import robust_design, verify_robust_design
+    from baselines.robust import ROBUST_FAULT_BOUNDS, robust_design, verify_robust_design
     from hv_envs.faults.scenarios import get_scenario
 
     lines = [
@@ -763,7 +786,8 @@ def _robust_lines(seeds: int) -> list[str]:
         "(Hamiltonian iteration) from w to Omega^1/2 y against rho. The LQR reference's slowest closed-loop mode is "
         "shown for comparison.",
         "",
-        "| vehicle | certified decay (1/s) | max real part over the box (1/s) | lqr_integral slowest mode (1/s) | "
+        "| vehicle | certified decay (1/s) | max real part over the box (1/s) | lqr_integral slowest mode, F = I / "
+        "over the box (1/s) | "
         "sampled spectral radius | H-inf norm max / rho | abs(K) | u_max | solve (s) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
@@ -785,9 +809,15 @@ def _robust_lines(seeds: int) -> list[str]:
         n, p = plant.A.shape[0], plant.C.shape[0]
         a_aug = np.block([[plant.A, np.zeros((n, p))], [plant.C, np.zeros((p, p))]])
         b_aug = np.vstack([plant.B, np.zeros((p, plant.B.shape[1]))])
-        lqr_slowest = float(np.max(np.linalg.eigvals(a_aug - b_aug @ np.hstack([lqr._kx, lqr._ki])).real))
+        k_lqr = np.hstack([lqr._kx, lqr._ki])
+        corners = np.linspace(*ROBUST_FAULT_BOUNDS, 6)
+        lqr_slowest = [
+            float(np.max(np.linalg.eigvals(a_aug - b_aug @ np.diag(f) @ k_lqr).real))
+            for f in ((1.0, 1.0), *((f1, f2) for f1 in corners for f2 in corners))
+        ]
         lines.append(
-            f"| {vehicle} | {BOUNDED_DECAY_RATE:g} | {check['max_real']:.4f} | {lqr_slowest:.4f} | "
+            f"| {vehicle} | {BOUNDED_DECAY_RATE:g} | {check['max_real']:.4f} | {lqr_slowest[0]:.4f} / "
+            f"{max(lqr_slowest):.4f} | "
             f"{check['sampled_spectral_radius']:.4f} | {check['hinf_norm_max']:.3f} / {check['rho']:g} | "
             f"{check['gain_norm']:.1f} | "
             f"{design.result.certificate['input_bound']:.1f} | {design.result.solve_time_s:.2f} |"
