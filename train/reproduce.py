@@ -550,6 +550,31 @@ def theorem2_intervals(
     return lines, widest
 
 
+def _theorem2_on_ts(env: Any, vehicle: str, interval: tuple[float, float]) -> str:
+    """Theorem 2 on the 9-rule T-S model at ``[lo, 1]`` and ``rho`` of ``interval``, with its closed-loop check."""
+    from baselines.exceptions import SynthesisInfeasible
+    from baselines.fuzzy.reliable import closed_loop_check, synthesize
+    from baselines.fuzzy.takagi_sugeno import TSModel
+
+    lo, rho = interval
+    what = f"the 9-rule {vehicle} T-S design at [{lo:g}, 1], rho = {rho:g}"
+    try:
+        design = synthesize(
+            TSModel.from_env(env),
+            "sensor",
+            bounds=(lo, 1.0),
+            rho=rho,
+            eps_grid=tuple(float(e) for e in np.logspace(-2, 0, 9)),
+        )
+    except SynthesisInfeasible as err:
+        return f"{what}: no certificate (status {err.status!r})"
+    check = closed_loop_check(design)
+    return (
+        f"{what}: certified ({design.result.notes[2]}; abs(K_i) up to {check['gain_norm_max']:.1f}, sampled spectral "
+        f"radius {check['sampled_spectral_radius']:.4f}, blended max real part {check['blended_max_real']:.4f})"
+    )
+
+
 def seed001(out: Path, seeds: int) -> Path:
     """Figs. 4–9 of seed 001, the bounded designs next to the published ones, and the report."""
     import matplotlib
@@ -557,10 +582,8 @@ def seed001(out: Path, seeds: int) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from baselines.exceptions import SynthesisInfeasible
     from baselines.fuzzy.policy import FuzzyPDCPolicy, cached_design
-    from baselines.fuzzy.reliable import closed_loop_check, synthesize
-    from baselines.fuzzy.takagi_sugeno import TSModel
+    from baselines.fuzzy.reliable import closed_loop_check
 
     out.mkdir(parents=True, exist_ok=True)
     vehicles = {"flexible": "FlexibleHypersonicActuatorFault-v0", "rigid": "HypersonicActuatorFault-v0"}
@@ -601,23 +624,11 @@ def seed001(out: Path, seeds: int) -> Path:
     fast_env = gym.make(vehicles["flexible"], scenario="seed001_actuator_gain", control_dt=0.01, observation="full")
     fast = _episode_row(run_episode(fast_env, FuzzyPDCPolicy(fast_env, paper, "reliable"), 0)[0])
     interval_lines, widest = theorem2_intervals(gym.make(vehicles["rigid"], observation="full"))
-    if widest is None:
-        t2_rules = "the one-rule relaxation certifies no interval, so neither can the 9-rule design"
-    else:
-        try:
-            synthesize(
-                TSModel.from_env(gym.make(vehicles["rigid"])),
-                "sensor",
-                bounds=(widest[0], 1.0),
-                rho=widest[1],
-                eps_grid=tuple(float(e) for e in np.logspace(-2, 0, 9)),
-            )
-            t2_rules = f"the 9-rule rigid T-S design at [{widest[0]:g}, 1], rho = {widest[1]:g}: certified"
-        except SynthesisInfeasible as err:
-            t2_rules = (
-                f"the 9-rule rigid T-S design at [{widest[0]:g}, 1], rho = {widest[1]:g}: no certificate "
-                f"(status {err.status!r})"
-            )
+    t2_rules = (
+        "the one-rule relaxation certifies no interval, so neither can the 9-rule design"
+        if widest is None
+        else "; ".join(_theorem2_on_ts(gym.make(env_id), vehicle, widest) for vehicle, env_id in vehicles.items())
+    )
 
     def mean(vehicle: str, case: str, label: str, key: str) -> float:
         return float(np.mean([m[key] for m in results[(vehicle, case, label)]]))
