@@ -14,8 +14,8 @@ from two analytic redundancies of the model, over windows of ``window_s``:
 
 Each gain is the least-squares ratio of the measured to the predicted changes, with
 exponential forgetting (``forgetting`` per window), clipped to ``[gain_min, gain_max]``; it is
-updated only once the predicted changes carry enough energy (``min_excitation``: at least
-that much squared change summed, ft^2 and (ft/s)^2), so level flight leaves it at 1, and it
+updated only once the predicted changes carry enough energy (``min_excitation``: the summed
+squared predicted change, in scaled units of 1000 ft and 100 ft/s), so level flight leaves it at 1, and it
 moves only when it changes by more than ``hysteresis`` (no chatter of the correction). The
 corrected measurements ``(h_meas - h*)/f_h`` and ``(V_meas - V*)/f_V`` (and the corrected tracking
 errors for the integrators) feed :class:`~baselines.lqr.LQRIntegralPolicy`'s gains: the
@@ -25,7 +25,9 @@ Assumptions, and what it cannot identify: the alpha, theta and q sensors are hea
 redundancies use them), and so are the actuators (the V redundancy uses the applied input);
 faults other than a gain on h or V (biases, drifts, frozen sensors, actuator faults) are not
 identified and leave the estimates near 1 or biased; the linear V redundancy degrades far from
-trim. With no fault it behaves as ``lqr_integral`` once the estimates settle at 1.
+trim. With no fault it behaves as ``lqr_integral`` once the estimates settle at 1. Under
+actuator effectiveness loss it reads the missing thrust as a low f_V and tracks V worse than
+``lqr_integral`` (``python -m train.reproduce references``).
 """
 
 from __future__ import annotations
