@@ -19,6 +19,7 @@ def test_every_policy_is_in_exactly_one_track_read_from_what_it_observes():
     assert {n for n in BUILTIN if BUILTIN[n].track == "outputs"} == {
         "observer_ftc",
         "observer_ftc_ff",
+        "observer_ftc_weighted",
         "observer_nominal",
     }
     with pytest.raises(ValueError, match="contradicts"):
