@@ -288,19 +288,24 @@ class BatchCore:
         }
 
     def batch_info(self, termination: np.ndarray) -> dict[str, Any]:
-        """The single env's ``info`` keys as ``(N, ...)`` arrays (without Gymnasium's masks)."""
-        fl = self.floats
+        """The single env's ``info`` keys as ``(N, ...)`` arrays (without Gymnasium's masks).
+
+        Every array is fresh (views of one copy of the row state), so the core keeps no reference
+        to what it hands out.
+        """
+        fl = self.floats.copy()
+        terms = self.terms.copy()
         return {
             "time_s": self.time_s(),
             "state": self.x.copy(),
             "measurement": self.measured[:, self._measured_slice].copy(),
-            "command": fl[:, RowFloat.LEVEL_H : RowFloat.LEVEL_V + 1].copy(),
-            "reference": fl[:, RowFloat.REF_H : RowFloat.REF_V + 1 : 2].copy(),
-            "reference_rate": fl[:, RowFloat.REF_H_DOT : RowFloat.REF_V_DOT + 1 : 2].copy(),
-            "u_commanded": fl[:, RowFloat.U_CMD0 : RowFloat.U_CMD1 + 1].copy(),
-            "u_applied": fl[:, RowFloat.U_APP0 : RowFloat.U_APP1 + 1].copy(),
+            "command": fl[:, RowFloat.LEVEL_H : RowFloat.LEVEL_V + 1],
+            "reference": fl[:, RowFloat.REF_H : RowFloat.REF_V + 1 : 2],
+            "reference_rate": fl[:, RowFloat.REF_H_DOT : RowFloat.REF_V_DOT + 1 : 2],
+            "u_commanded": fl[:, RowFloat.U_CMD0 : RowFloat.U_CMD1 + 1],
+            "u_applied": fl[:, RowFloat.U_APP0 : RowFloat.U_APP1 + 1],
             "faults": self.fault_arrays(),
-            "reward_terms": {key: self.terms[:, j].copy() for j, key in enumerate(_REWARD_KEYS)},
+            "reward_terms": {key: terms[:, j] for j, key in enumerate(_REWARD_KEYS)},
             "termination": termination,
         }
 
