@@ -51,6 +51,9 @@ def _threads(count: int):
         yield
         return
     previous = numba.get_num_threads()
+    if previous == count:  # the usual case: setting it costs microseconds a step
+        yield
+        return
     numba.set_num_threads(count)
     try:
         yield
@@ -58,13 +61,12 @@ def _threads(count: int):
         numba.set_num_threads(previous)
 
 
-def _with_masks(info: dict[str, Any], n: int) -> dict[str, Any]:
-    """Gymnasium's vector-info form: every key gets an all-true ``_key`` mask (nested dicts too)."""
-    mask = np.ones(n, dtype=bool)
+def _with_masks(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
+    """Gymnasium's vector-info form: every key gets the all-true ``_key`` mask (nested dicts too)."""
     out: dict[str, Any] = {}
     for key, value in info.items():
-        out[key] = _with_masks(value, n) if isinstance(value, dict) else value
-        out[f"_{key}"] = mask
+        out[key] = _with_masks(value, mask) if isinstance(value, dict) else value
+        out["_" + key] = mask
     return out
 
 
@@ -195,13 +197,14 @@ class HypersonicVectorEnv(gym.vector.VectorEnv):
     # ---------------------------------------------------------------------------- step
 
     def step(self, actions: np.ndarray):
-        a = np.asarray(actions, dtype=float)
-        if a.shape != self.action_space.shape or not np.all(np.isfinite(a)):
-            raise ValueError(f"actions must be a finite array of shape {self.action_space.shape}")
         core = self.core
+        if np.shape(actions) != self.action_space.shape:
+            raise ValueError(f"actions must be a finite array of shape {self.action_space.shape}")
+        core.actions[:] = actions
+        if not np.isfinite(core.actions).all():
+            raise ValueError(f"actions must be a finite array of shape {self.action_space.shape}")
         resetting = np.flatnonzero(self._needs_reset)
         np.logical_not(self._needs_reset, out=core.live)
-        core.actions[:] = a
         with _threads(self.num_threads):
             core.step()
         terminated = core.departed
@@ -214,7 +217,7 @@ class HypersonicVectorEnv(gym.vector.VectorEnv):
         return core.obs.copy(), core.reward.copy(), terminated, truncated, self._infos()
 
     def _infos(self) -> dict[str, Any]:
-        return _with_masks(self.core.batch_info(self.core.terminations()), self.num_envs)
+        return _with_masks(self.core.batch_info(self.core.terminations()), np.ones(self.num_envs, dtype=bool))
 
 
 def _renamed(episode: dict[str, Any]) -> dict[str, Any]:
