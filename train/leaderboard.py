@@ -62,6 +62,8 @@ _DEFAULT_HELD_OUT = (
     "sensor_noise_h_medium",
     "sensor_noise_V_medium",
     "sensor_noise_alpha_q_medium",
+    "sensor_drift_alpha_medium",
+    "sensor_drift_q_medium",
     "actuator_gain_easy",
     "actuator_gain_medium",
     "actuator_gain_hard",

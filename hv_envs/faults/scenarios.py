@@ -269,6 +269,12 @@ def _held_out() -> list[Scenario]:
     * ``midflight_actuator_loss``: a loss to 0.45 departs (Phi can no longer give the trim thrust,
       ``f Phi_max < Phi_trim`` below about 0.52, uncontrollable for any controller); the largest
       recoverable loss degrades the reference < 2x, so ``easy`` only.
+    * ``sensor_bias_alpha`` and ``sensor_frozen_q`` (full observation): an alpha bias up to 1 deg or a
+      frozen alpha sensor leave the reference within 1.12x (its integrators absorb them), 2.5 deg
+      departs; a frozen q departs. A q bias up to 2.5 deg/s stays within 1.10x and is not in the
+      suite, nor is a frozen alpha. Sensor faults leave the vehicle itself unchanged, so a
+      controller that knows them (subtracts the bias, stops using the frozen channel) flies the
+      fault-free episode: each is recoverable in principle; ``hard`` only.
     * ``actuator_rate_Phi``: the effect is not monotonic in the rate and jumps with the command's
       direction (0.015/s: 1.35x, 0.002/s: 3.9x on the mean, never 5x); the band that bites on every
       vehicle is ``medium``.
@@ -304,6 +310,20 @@ def _held_out() -> list[Scenario]:
         "[{lo:.2g}, {hi:.2g}] rad, rad/s",
         lambda b: (_sensor("alpha", "noise", bounds=b), _sensor("q", "noise", bounds=b)),
         {"easy": _deg(0.1, 0.12), "medium": _deg(0.2, 0.25), "hard": _deg(0.6, 0.8)},
+    )
+    out += _tiered(
+        "sensor_drift_alpha",
+        "Angle-of-attack sensor drift (full observation) drawn in [{lo:.2g}, {hi:.2g}] rad/s from an onset "
+        "drawn in 10-30 s",
+        lambda b: (_sensor("alpha", "drift", bounds=b, **window),),
+        {"easy": _deg(0.03, 0.04), "medium": _deg(0.08, 0.1), "hard": _deg(0.3, 0.4)},
+    )
+    out += _tiered(
+        "sensor_drift_q",
+        "Pitch-rate sensor drift (full observation) drawn in [{lo:.2g}, {hi:.2g}] rad/s per s from an onset "
+        "drawn in 10-30 s",
+        lambda b: (_sensor("q", "drift", bounds=b, **window),),
+        {"easy": _deg(0.1, 0.12), "medium": _deg(0.35, 0.45), "hard": _deg(1.5, 2.0)},
     )
     out += _tiered(
         "actuator_gain",
@@ -378,6 +398,18 @@ def _held_out() -> list[Scenario]:
             "hard",
             "Altitude sensor frozen for the rest of the flight from an onset drawn in 20-40 s",
             (_sensor("h", "frozen", onset_range_s=(20.0, 40.0)),),
+        ),
+        (
+            "sensor_bias_alpha",
+            "hard",
+            "Angle-of-attack sensor bias (full observation) drawn in [2.5, 3] deg from an onset drawn in 10-30 s",
+            (_sensor("alpha", "bias", bounds=_deg(2.5, 3.0), onset_range_s=ONSET_WINDOW_S),),
+        ),
+        (
+            "sensor_frozen_q",
+            "hard",
+            "Pitch-rate sensor frozen for the rest of the flight (full observation) from an onset drawn in 20-40 s",
+            (_sensor("q", "frozen", onset_range_s=(20.0, 40.0)),),
         ),
         (
             "midflight_actuator_loss",
