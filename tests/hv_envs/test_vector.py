@@ -271,3 +271,18 @@ def test_per_row_reset_options_and_their_errors():
         venv.reset(options={"scenario": "nominal", "bogus": 1})
     with pytest.raises(ValueError, match="seed must be"):
         venv.reset(seed=[1, 2, 3])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"reward_weights": {"h": float("nan")}}, "reward_weights.h"),
+        ({"envelope": {"alpha_deg": (15, -10)}}, "envelope.alpha_deg"),
+        ({"include_last_action": "no"}, "include_last_action"),
+        ({"integrator": "euler"}, "integrator='euler'"),
+        ({"control_period": 0.1}, "unknown keyword arguments"),
+    ],
+)
+def test_vector_env_validates_like_the_single_env(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make_vec("HypersonicSensorFault-v0", num_envs=2, vectorization_mode="vector_entry_point", **kwargs)
