@@ -201,6 +201,17 @@ def _residual_row(x, u, p, t, dist, out):
 
 
 @njit(cache=True, inline="always")
+def _modal_stage(c, base, f1, a1, f2, a2, out):
+    """Elastic states of an ETDRK4 stage: ``out = E2 base + Q (a1 f1 + a2 f2)`` on indices 5.."""
+    m = out.shape[0] - 5
+    for i in range(m):
+        acc = 0.0
+        for j in range(m):
+            acc += c[1, i, j] * base[5 + j] + c[2, i, j] * (a1 * f1[5 + j] + a2 * f2[5 + j])
+        out[5 + i] = acc
+
+
+@njit(cache=True, inline="always")
 def _integrate_etd_row(xr, ur, p, t0, h, n_sub, dist, c, nu, na, nb, nc, ya, yb, yc):
     """ETDRK4 sub-steps (Cox and Matthews 2002) of one vehicle, in place on ``xr``.
 
@@ -208,8 +219,7 @@ def _integrate_etd_row(xr, ur, p, t0, h, n_sub, dist, c, nu, na, nb, nc, ya, yb,
     :func:`hv_envs.models.integrators.etdrk4_coefficients` (``E, E2, Q, F1, F2, F3`` over the
     ``m`` elastic states); on the rigid states (no linear part) the scheme is classical RK4.
     """
-    n = xr.shape[0]
-    m = n - 5
+    m = xr.shape[0] - 5
     half = 0.5 * h
     w = h / 6.0
     for s in range(n_sub):
@@ -217,27 +227,15 @@ def _integrate_etd_row(xr, ur, p, t0, h, n_sub, dist, c, nu, na, nb, nc, ya, yb,
         _residual_row(xr, ur, p, t, dist, nu)
         for i in range(5):
             ya[i] = xr[i] + half * nu[i]
-        for i in range(m):
-            acc = 0.0
-            for j in range(m):
-                acc += c[1, i, j] * xr[5 + j] + c[2, i, j] * nu[5 + j]
-            ya[5 + i] = acc
+        _modal_stage(c, xr, nu, 1.0, nu, 0.0, ya)
         _residual_row(ya, ur, p, t + half, dist, na)
         for i in range(5):
             yb[i] = xr[i] + half * na[i]
-        for i in range(m):
-            acc = 0.0
-            for j in range(m):
-                acc += c[1, i, j] * xr[5 + j] + c[2, i, j] * na[5 + j]
-            yb[5 + i] = acc
+        _modal_stage(c, xr, na, 1.0, na, 0.0, yb)
         _residual_row(yb, ur, p, t + half, dist, nb)
         for i in range(5):
             yc[i] = xr[i] + h * nb[i]
-        for i in range(m):
-            acc = 0.0
-            for j in range(m):
-                acc += c[1, i, j] * ya[5 + j] + c[2, i, j] * (2.0 * nb[5 + j] - nu[5 + j])
-            yc[5 + i] = acc
+        _modal_stage(c, ya, nb, 2.0, nu, -1.0, yc)
         _residual_row(yc, ur, p, t + h, dist, nc)
         for i in range(m):  # the elastic update reads the old state: into ya, then copy
             acc = 0.0
