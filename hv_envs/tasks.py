@@ -3,8 +3,10 @@
 A :class:`Command` is a schedule of step levels of altitude and airspeed (deviations from trim)
 that passes through the second-order prefilter ``wn^2 / (s^2 + 2 zeta wn s + wn^2)`` of both
 papers (seed 000: zeta = 0.95, wn = 0.03 rad/s; seed 001, eq. (27): zeta = 0.9, wn = 0.1 rad/s);
-the prefilter output is the reference ``y_ref`` to track. A :class:`Disturbance` is an additive
-term on the state derivatives, seed 000's ``omega(t)`` in eq. (6).
+the prefilter output is the reference ``y_ref`` to track (its exact discretization is
+:func:`hv_envs.core.episode.prefilter_coefficients`, stepped in the task core). A
+:class:`Disturbance` is an additive term on the state derivatives, seed 000's ``omega(t)`` in
+eq. (6).
 """
 
 from __future__ import annotations
@@ -15,13 +17,11 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
-from scipy.linalg import expm
 
 __all__ = [
     "DISTURBANCE_PRESETS",
     "Command",
     "Disturbance",
-    "Prefilter",
     "disturbance_args",
     "disturbance_derivative",
 ]
@@ -142,62 +142,6 @@ class Command:
         if self.random_sign:
             levels *= 1 - 2 * rng.integers(0, 2, size=2)
         return levels
-
-
-class Prefilter:
-    """Exact zero-order-hold discretization of the second-order prefilter, two channels.
-
-    The command level is piecewise constant over a control period, so
-    ``z[k+1] = Ad z[k] + Bd r[k]`` is exact for ``z = [y, y_dot]`` per channel.
-
-    Parameters
-    ----------
-    zeta : float
-        Damping ratio.
-    omega_n : float, rad/s
-        Natural frequency.
-    dt : float, s
-        Control period.
-    """
-
-    def __init__(self, zeta: float, omega_n: float, dt: float) -> None:
-        a = np.array([[0.0, 1.0], [-(omega_n**2), -2.0 * zeta * omega_n]])
-        b = np.array([[0.0], [omega_n**2]])
-        block = np.zeros((3, 3))
-        block[:2, :2] = a
-        block[:2, 2:] = b
-        phi = expm(block * dt)
-        # scalars: this runs every env step, where numpy's per-call overhead dominates 2x2 algebra
-        (self._a00, self._a01), (self._a10, self._a11) = phi[:2, :2].tolist()
-        self._b0, self._b1 = phi[:2, 2].tolist()
-        self.reset()
-
-    def reset(self) -> None:
-        """Start from rest at zero deviation (the vehicle starts at trim)."""
-        self.y = (0.0, 0.0)  # reference per channel (h, V)
-        self.y_dot = (0.0, 0.0)
-
-    def step(self, level: np.ndarray) -> None:
-        """Advance one control period with the command ``level`` (shape (2,)) held."""
-        (r_h, r_v), (y_h, y_v), (d_h, d_v) = level, self.y, self.y_dot
-        self.y = (
-            self._a00 * y_h + self._a01 * d_h + self._b0 * r_h,
-            self._a00 * y_v + self._a01 * d_v + self._b0 * r_v,
-        )
-        self.y_dot = (
-            self._a10 * y_h + self._a11 * d_h + self._b1 * r_h,
-            self._a10 * y_v + self._a11 * d_v + self._b1 * r_v,
-        )
-
-    @property
-    def reference(self) -> np.ndarray:
-        """Current reference deviation ``[dh_ref ft, dV_ref ft/s]``."""
-        return np.array(self.y)
-
-    @property
-    def reference_rate(self) -> np.ndarray:
-        """Current reference rate ``[ft/s, ft/s^2]``."""
-        return np.array(self.y_dot)
 
 
 DISTURBANCE_KINDS = ("none", "seed000", "gust")

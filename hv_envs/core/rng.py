@@ -36,7 +36,6 @@ class Purpose(IntEnum):
     ONSET = 1
     NOISE = 2
     WALK = 3
-    EXTRA = 4
 
 
 @njit(cache=True, inline="always")
