@@ -413,3 +413,18 @@ def test_env_kwargs_with_bad_task_pieces_raise_value_error(kwargs, match):
     env = gym.make("HypersonicSensorFault-v0")
     with pytest.raises(ValueError, match=match):
         env.reset(seed=0, options=kwargs)
+
+
+def test_actuator_fault_activity_is_reported_as_applied_during_the_step():
+    # a 1 s stuck elevator from t = 0.5 s acts on the steps that START in [0.5, 1.5); info says so
+    env = make([FaultSpec("actuator", "delta_e", "stuck", onset_s=0.5, duration_s=1.0)])
+    _, info = env.reset(seed=0)
+    assert info["faults"][0]["active"] is False
+    dt = env.unwrapped.control_dt
+    for k in range(40):
+        _, _, _, _, info = env.step(np.array([0.0, 0.3 * np.sin(k)], dtype=np.float32))
+        started = k * dt
+        acting = 0.5 - 1e-9 <= started < 1.5 - 1e-9
+        assert info["faults"][0]["active"] == acting
+        held = info["u_applied"][1] != info["u_commanded"][1]
+        assert held == (acting and k * dt > 0.5 + 1e-9)  # the first active step holds its own command
