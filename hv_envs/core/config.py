@@ -8,6 +8,7 @@ naming the parameter, the value and what is allowed, here, at construction.
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass, fields
 from enum import IntEnum
@@ -29,6 +30,7 @@ __all__ = [
     "RewardTerm",
     "RewardWeights",
     "TaskConfig",
+    "check_keywords",
 ]
 
 #: Observation entries are clipped to this magnitude (scaled units) so they stay in the Box.
@@ -307,6 +309,17 @@ def _etd(vehicle: Vehicle, h: float) -> np.ndarray:
     """ETDRK4 matrices of the vehicle's elastic modes for a step ``h`` (cached per process)."""
     params = vehicle.params
     return _etd_cached(vehicle.name, tuple(params.omega), tuple(params.zeta), h)
+
+
+def check_keywords(task: dict[str, Any], others: tuple[str, ...]) -> None:
+    """Raise ``ValueError`` for keywords in ``task`` that :meth:`TaskConfig.from_kwargs` does not take.
+
+    ``others`` are the caller's own keywords, listed as allowed in the message.
+    """
+    names = tuple(inspect.signature(TaskConfig.from_kwargs).parameters)
+    unknown = sorted(set(task) - set(names))
+    if unknown:
+        raise ValueError(f"unknown keyword arguments {unknown}; allowed: {[*others, *names]}")
 
 
 def _vehicle_names() -> list[str]:

@@ -12,12 +12,11 @@ import numpy as np
 from gymnasium import spaces
 
 from hv_envs.core import OBS_LIMIT, BatchCore, EpisodeSampler, TaskConfig, resolve_scenario
-from hv_envs.core.config import Envelope, RewardWeights
+from hv_envs.core.config import Envelope, RewardWeights, check_keywords
 from hv_envs.core.episode import check_sampler
 from hv_envs.core.kernel import RowInt
 from hv_envs.faults import FaultSpec, Scenario
 from hv_envs.models import LinearModel, TrimPoint, Vehicle
-from hv_envs.models.vehicle import CRM_TRIM_H_FT, CRM_TRIM_V_FTPS
 from hv_envs.tasks import Command, Disturbance
 
 __all__ = ["Envelope", "HypersonicEnv", "RewardWeights"]
@@ -166,43 +165,22 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def __init__(
         self,
-        vehicle: str = "crm_rigid",
         scenario: str | Scenario | dict[str, Any] = "nominal",
         faults: Sequence[FaultSpec | dict[str, Any]] | None = None,
         command: Command | dict[str, Any] | None = None,
         disturbance: Disturbance | dict[str, Any] | str | None = None,
         episode_s: float | None = None,
-        control_dt: float = 0.05,
-        sim_dt: float | None = None,
-        integrator: str | None = None,
-        observation: str = "outputs",
-        integral: str = "measured",
-        include_last_action: bool = False,
-        plant: str = "nonlinear",
-        reward_weights: RewardWeights | dict[str, float] | None = None,
-        envelope: Envelope | dict[str, Any] | None = None,
-        phi_range: float = 0.25,
-        delta_e_range_deg: float = 15.0,
-        trim_h_ft: float = CRM_TRIM_H_FT,
-        trim_V_ftps: float = CRM_TRIM_V_FTPS,
         episode_sampler: EpisodeSampler | None = None,
         render_mode: str | None = None,
-        **unknown: Any,
+        **task: Any,
     ) -> None:
-        if unknown:
-            import inspect
-
-            allowed = [p for p in inspect.signature(HypersonicEnv.__init__).parameters if p not in ("self", "unknown")]
-            raise ValueError(f"unknown keyword arguments {sorted(unknown)}; allowed: {allowed}")
+        # the task keywords (vehicle, control_dt, ..., see the table above) are TaskConfig's, validated there
+        check_keywords(task, ("scenario", "faults", "command", "disturbance", "episode_s", "episode_sampler",
+                              "render_mode"))  # fmt: skip
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={render_mode!r} is not allowed; allowed: {self.metadata['render_modes']}")
         self.render_mode = render_mode
-        self.task = TaskConfig.from_kwargs(
-            vehicle=vehicle, control_dt=control_dt, sim_dt=sim_dt, integrator=integrator, observation=observation,
-            integral=integral,
-            include_last_action=include_last_action, plant=plant, reward_weights=reward_weights, envelope=envelope,
-            phi_range=phi_range, delta_e_range_deg=delta_e_range_deg, trim_h_ft=trim_h_ft, trim_V_ftps=trim_V_ftps,
-        )  # fmt: skip
+        self.task = TaskConfig.from_kwargs(**task)
         self.episode_sampler = check_sampler(episode_sampler)
         self.core = BatchCore(self.task, 1, parallel=False)
         self._base = resolve_scenario(scenario, faults, command, disturbance, episode_s)

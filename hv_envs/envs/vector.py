@@ -18,7 +18,6 @@ as ``(N, ...)`` arrays with Gymnasium's ``_key`` masks; ``info["faults"]`` is a 
 from __future__ import annotations
 
 import contextlib
-import inspect
 from typing import Any
 
 import gymnasium as gym
@@ -27,6 +26,7 @@ from gymnasium import spaces
 from gymnasium.vector.utils import batch_space
 
 from hv_envs.core import OBS_LIMIT, BatchCore, TaskConfig, resolve_scenario
+from hv_envs.core.config import check_keywords
 from hv_envs.core.episode import check_options, check_sampler
 
 __all__ = ["HypersonicVectorEnv"]
@@ -97,14 +97,11 @@ class HypersonicVectorEnv(gym.vector.VectorEnv):
             raise ValueError(f"num_threads must be an integer in [1, {max_threads}], got {num_threads!r}")
         if kwargs.pop("render_mode", None) is not None:
             raise ValueError("render_mode is not supported by the vector env; use the single env")
-        allowed = {*_EPISODE_KWARGS, "episode_sampler", *inspect.signature(TaskConfig.from_kwargs).parameters}
-        unknown = sorted(set(kwargs) - allowed)
-        if unknown:
-            raise ValueError(f"unknown keyword arguments {unknown}; allowed: {sorted(allowed)}")
         self.num_envs = int(num_envs)
         self.num_threads = num_threads
         episode = {k: kwargs.pop(k) for k in _EPISODE_KWARGS if k in kwargs}
         self.episode_sampler = check_sampler(kwargs.pop("episode_sampler", None))
+        check_keywords(kwargs, ("num_envs", "num_threads", *_EPISODE_KWARGS, "episode_sampler"))
         self.task = TaskConfig.from_kwargs(**kwargs)
         self.core = BatchCore(self.task, self.num_envs, parallel=True)
         self._base = resolve_scenario(episode.pop("scenario", "nominal"), **_renamed(episode))
