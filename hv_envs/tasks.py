@@ -40,14 +40,21 @@ def _sequence(name: str, value: Any) -> tuple[Any, ...]:
     return tuple(value)
 
 
-def _from_mapping(cls: type, data: Any) -> Any:
-    """Build the dataclass ``cls`` from a dict; a non-dict or an unknown key is a ``ValueError`` naming it."""
+def from_mapping(cls: type, data: Any, required: tuple[str, ...] = ()) -> Any:
+    """Build the dataclass ``cls`` from a dict of its fields.
+
+    A non-dict, an unknown key or a missing ``required`` key is a ``ValueError`` naming it (the
+    one check behind every plain-data ``from_dict`` of the package).
+    """
     if not isinstance(data, dict):
         raise ValueError(f"{cls.__name__} must be a {cls.__name__} or a dict, got {type(data).__name__}: {data!r}")
     names = [f.name for f in fields(cls)]
     unknown = sorted(set(data) - set(names))
     if unknown:
         raise ValueError(f"{cls.__name__} got unknown keys {unknown}; allowed: {names}")
+    missing = [name for name in required if name not in data]
+    if missing:
+        raise ValueError(f"{cls.__name__} is missing the required keys {missing} in {data!r}")
     return cls(**data)
 
 
@@ -121,7 +128,7 @@ class Command:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Command:
         """Inverse of :meth:`to_dict`; a non-dict or an unknown key raises ``ValueError`` naming it."""
-        return _from_mapping(cls, data)
+        return from_mapping(cls, data)
 
     @property
     def random(self) -> bool:
@@ -192,7 +199,7 @@ class Disturbance:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Disturbance:
         """Inverse of :meth:`to_dict`; a non-dict or an unknown key raises ``ValueError`` naming it."""
-        return _from_mapping(cls, data)
+        return from_mapping(cls, data)
 
     @property
     def active(self) -> bool:

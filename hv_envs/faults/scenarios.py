@@ -25,13 +25,13 @@ import json
 import math
 import numbers
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from hv_envs.faults.spec import FaultSpec
-from hv_envs.tasks import DISTURBANCE_PRESETS, Command, Disturbance
+from hv_envs.tasks import DISTURBANCE_PRESETS, Command, Disturbance, from_mapping
 
 __all__ = [
     "HELD_OUT_COMMAND",
@@ -155,16 +155,7 @@ class Scenario:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Scenario:
         """Inverse of :meth:`to_dict`; unknown or missing keys raise ``ValueError`` naming them."""
-        if not isinstance(data, dict):
-            raise ValueError(f"a scenario must be a Scenario or a dict, got {type(data).__name__}: {data!r}")
-        names = [f.name for f in fields(cls)]
-        unknown = sorted(set(data) - set(names))
-        if unknown:
-            raise ValueError(f"Scenario got unknown keys {unknown}; allowed: {names}")
-        missing = [name for name in ("name", "description", "family") if name not in data]
-        if missing:
-            raise ValueError(f"Scenario is missing the required keys {missing}")
-        return cls(**data)
+        return from_mapping(cls, data, required=("name", "description", "family"))
 
     def to_json(self) -> str:
         """JSON text of :meth:`to_dict`."""

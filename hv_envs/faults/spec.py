@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any
+
+from hv_envs.tasks import from_mapping
 
 __all__ = ["ACTUATOR_CHANNELS", "FAULT_KINDS", "NO_RAMP_KINDS", "SENSOR_CHANNELS", "FaultSpec"]
 
@@ -206,16 +208,7 @@ class FaultSpec:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> FaultSpec:
         """Build from a mapping; unknown or missing keys raise ``ValueError`` naming them."""
-        if not isinstance(data, dict):
-            raise ValueError(f"a fault must be a FaultSpec or a dict, got {type(data).__name__}: {data!r}")
-        names = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise ValueError(f"FaultSpec got unknown keys {unknown}; allowed: {sorted(names)}")
-        missing = [name for name in REQUIRED_FIELDS if name not in data]
-        if missing:
-            raise ValueError(f"FaultSpec is missing the required keys {missing} in {data!r}")
-        return cls(**data)
+        return from_mapping(cls, data, required=REQUIRED_FIELDS)
 
     @classmethod
     def coerce(cls, value: FaultSpec | dict[str, Any]) -> FaultSpec:
