@@ -37,7 +37,7 @@ _FAULT_INFO_COLUMNS = [FaultFloat.ONSET, FaultFloat.SEVERITY, FaultFloat.VALUE]
 
 def _config_arrays(config: TaskConfig) -> tuple[np.ndarray, np.ndarray]:
     vehicle, w, layout = config.vehicle, config.reward_weights, config.layout
-    from hv_envs.core.config import INTEGRAL_MODES, PLANTS
+    from hv_envs.core.config import ACTION_MODES, INTEGRAL_MODES, PLANTS, REWARDS
     from hv_envs.models.integrators import INTEGRATORS
 
     ci = np.zeros(len(CfgInt), dtype=np.int64)
@@ -49,11 +49,17 @@ def _config_arrays(config: TaskConfig) -> tuple[np.ndarray, np.ndarray]:
     ci[CfgInt.LAST_ACTION] = int(config.include_last_action)
     ci[CfgInt.PLANT] = PLANTS.index(config.plant)
     ci[CfgInt.INTEGRATOR] = INTEGRATORS.index(config.integrator)
+    ci[CfgInt.REWARD] = REWARDS.index(config.reward)
+    ci[CfgInt.ACTION_MODE] = ACTION_MODES.index(config.action_mode)
+    ci[CfgInt.REFERENCE_RATE] = int(config.reference_rate)
+    ci[CfgInt.OUTPUT_RATES] = int(config.output_rates)
     cf = np.zeros(len(CfgFloat))
     cf[CfgFloat.CONTROL_DT], cf[CfgFloat.SIM_DT] = config.control_dt, config.sim_dt
     cf[CfgFloat.LEVEL_TOL] = 1e-9 * config.control_dt  # a level starting "at" a step's time counts
     cf[CfgFloat.W_H], cf[CfgFloat.W_V], cf[CfgFloat.W_EFFORT] = w.h, w.V, w.effort
     cf[CfgFloat.W_DEPARTURE] = w.departure_per_step
+    cf[CfgFloat.W_DEPARTURE_LUMP], cf[CfgFloat.W_ACTION_RATE] = w.departure, w.action_rate
+    cf[CfgFloat.ACTION_STEP] = config.action_rate_per_s * config.control_dt
     cf[CfgFloat.ALPHA_LO : CfgFloat.QBAR_HI + 1] = config.envelope.as_array()
     cf[CfgFloat.OBS_LIMIT] = OBS_LIMIT
     cf[CfgFloat.U_LO0], cf[CfgFloat.U_LO1] = vehicle.input_lower

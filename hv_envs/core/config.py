@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import inspect
 import math
-from dataclasses import dataclass, fields
+from dataclasses import asdict, dataclass, fields
 from enum import IntEnum
 from functools import cache
 from typing import Any
@@ -24,6 +24,7 @@ from hv_envs.models.vehicle import CRM_TRIM_H_FT, CRM_TRIM_V_FTPS
 __all__ = [
     "INTEGRAL_SCALE_S",
     "OBS_LIMIT",
+    "RATE_SCALE_S",
     "Departure",
     "Envelope",
     "ObservationLayout",
@@ -37,10 +38,14 @@ __all__ = [
 OBS_LIMIT = 1000.0
 #: Time constant that turns an integrated error into an observation: obs = int(e) dt / (T * scale).
 INTEGRAL_SCALE_S = 10.0
+#: Time constant that turns a rate into an observation: obs = rate * T / scale (1000 ft -> 100 ft/s).
+RATE_SCALE_S = 10.0
 
 OBSERVATION_MODES = ("outputs", "full")
 INTEGRAL_MODES = ("none", "measured", "true_sensed")  # index = the kernel's integral code
 PLANTS = ("nonlinear", "linear")  # index = the kernel's plant code
+REWARDS = ("tracking", "quadratic")  # index = the kernel's reward code
+ACTION_MODES = ("absolute", "incremental")  # index = the kernel's action code
 
 
 class Departure(IntEnum):
@@ -66,6 +71,8 @@ class RewardTerm(IntEnum):
     TRACKING_V = 1
     EFFORT = 2
     DEPARTURE = 3
+    SURVIVAL = 4
+    ACTION_RATE = 5
 
     @property
     def key(self) -> str:
@@ -100,20 +107,42 @@ def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:
 class RewardWeights:
     """Weights of the reward terms (all reported in ``info["reward_terms"]``), each finite and >= 0.
 
-    ``reward = -(h * (e_h / 1000 ft)^2 + V * (e_V / 100 ft/s)^2) - effort * |a|^2 + departure_term``
-    with the TRUE tracking errors ``e``. On departure the episode ends and
-    ``departure_term = -departure_per_step * (steps left in the episode)``, so that ending an
-    episode early never pays.
+    The defaults are those of ``reward="tracking"``; :meth:`for_reward` gives each reward's.
+    With ``reward="tracking"`` (seed of the TU Delft clipped linear reward), per flown step::
+
+        reward = 1 - h * min(|e_h| / 1000 ft, 1) - V * min(|e_V| / 100 ft/s, 1)
+                   - action_rate * mean_i(|a_i - a_i,prev|) / 2 - effort * mean_i(a_i^2)
+
+    so that with the default weights (their sum is 1) every flown step earns in [0, 1] and the
+    return is a time-weighted, linear tracking error, like the leaderboard's nMAE. With
+    ``reward="quadratic"`` (v0's reward)::
+
+        reward = -(h (e_h / 1000 ft)^2 + V (e_V / 100 ft/s)^2) - effort |a|^2 - action_rate mean_i(|da_i|) / 2
+
+    ``e`` are the TRUE tracking errors. On departure the episode ends, the step earns no
+    survival term and ``departure_term = -(departure + departure_per_step * steps left)``: with
+    ``"tracking"`` the lost future survival already makes departing the worst outcome, and the
+    lump ``departure`` = 5 is five times the worst per-step cost; with ``"quadratic"``
+    ``departure_per_step`` = 4 per step left, so that ending an episode early never pays.
     """
 
-    h: float = 1.0
-    V: float = 1.0
-    effort: float = 0.01
-    departure_per_step: float = 4.0
+    h: float = 0.45
+    V: float = 0.45
+    effort: float = 0.0
+    action_rate: float = 0.1
+    departure: float = 5.0
+    departure_per_step: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
             object.__setattr__(self, f.name, _number(f"reward_weights.{f.name}", getattr(self, f.name), lower=0.0))
+
+    @classmethod
+    def for_reward(cls, reward: str) -> RewardWeights:
+        """The default weights of ``reward`` (one of :data:`REWARDS`)."""
+        if reward == "quadratic":
+            return cls(h=1.0, V=1.0, effort=0.01, action_rate=0.0, departure=0.0, departure_per_step=4.0)
+        return cls()
 
 
 def _bounds(name: str, value: Any) -> tuple[float, float]:
@@ -146,9 +175,11 @@ class Envelope:
         return np.array([*self.alpha_deg, *self.h_ft, *self.V_ftps, *self.q_bar_psf])
 
 
-def _dataclass_from(cls: type, value: Any, name: str) -> Any:
+def _dataclass_from(cls: type, value: Any, name: str, default: Any = None) -> Any:
+    """``value`` as a ``cls``: ``None`` gives ``default`` (or ``cls()``), a dict overrides its fields."""
+    base = cls() if default is None else default
     if value is None:
-        return cls()
+        return base
     if isinstance(value, cls):
         return value
     if isinstance(value, dict):
@@ -156,7 +187,7 @@ def _dataclass_from(cls: type, value: Any, name: str) -> Any:
         unknown = sorted(set(value) - allowed)
         if unknown:
             raise ValueError(f"{name} got unknown keys {unknown}; allowed: {sorted(allowed)}")
-        return cls(**value)
+        return cls(**{**asdict(base), **value})
     raise ValueError(f"{name} must be a {cls.__name__} or a dict, got {type(value).__name__}")
 
 
@@ -166,8 +197,10 @@ class ObservationLayout:
 
     Blocks, in order: ``meas_*`` (the measured states, deviations from trim), ``ref_h``,
     ``ref_V``, ``err_h``, ``err_V``, then ``int_err_h``, ``int_err_V`` unless the integral is
-    ``"none"``, then ``last_action_*`` if requested. ``obs = value / scale``, clipped to
-    ``+/- OBS_LIMIT``.
+    ``"none"``, then ``last_action_*`` if requested (with incremental actions: the current
+    normalized input), then ``ref_rate_h``, ``ref_rate_V`` (the prefilter's rates) and
+    ``meas_rate_h``, ``meas_rate_V`` (the measured outputs' change over the last control period
+    / ``control_dt``) if requested. ``obs = value / scale``, clipped to ``+/- OBS_LIMIT``.
     """
 
     names: tuple[str, ...]
@@ -175,7 +208,15 @@ class ObservationLayout:
     measured_states: tuple[int, ...]
 
     @classmethod
-    def build(cls, vehicle: Vehicle, observation: str, integral: str, include_last_action: bool) -> ObservationLayout:
+    def build(
+        cls,
+        vehicle: Vehicle,
+        observation: str,
+        integral: str,
+        include_last_action: bool,
+        reference_rate: bool = False,
+        output_rates: bool = False,
+    ) -> ObservationLayout:
         scales = vehicle.state_scales
         names = vehicle.state_names
         measured = tuple(vehicle.output_states) if observation == "outputs" else tuple(range(vehicle.n_states))
@@ -189,6 +230,10 @@ class ObservationLayout:
             blocks += [(f"int_err_{names[i]}", INTEGRAL_SCALE_S * scales[i]) for i in outputs]
         if include_last_action:
             blocks += [(f"last_action_{n}", 1.0) for n in vehicle.input_names]
+        if reference_rate:
+            blocks += [(f"ref_rate_{names[i]}", scales[i] / RATE_SCALE_S) for i in outputs]
+        if output_rates:
+            blocks += [(f"meas_rate_{names[i]}", scales[i] / RATE_SCALE_S) for i in outputs]
         return cls(tuple(n for n, _ in blocks), tuple(float(s) for _, s in blocks), measured)
 
     @property
@@ -223,7 +268,12 @@ class TaskConfig:
     observation: str
     integral: str
     include_last_action: bool
+    reference_rate: bool
+    output_rates: bool
+    action_mode: str
+    action_rate_per_s: float
     plant: str
+    reward: str
     reward_weights: RewardWeights
     envelope: Envelope
     action_half_range: np.ndarray
@@ -239,7 +289,12 @@ class TaskConfig:
         observation: str = "outputs",
         integral: str = "measured",
         include_last_action: bool = False,
+        reference_rate: bool = False,
+        output_rates: bool = False,
+        action_mode: str = "absolute",
+        action_rate_per_s: float = 2.0,
         plant: str = "nonlinear",
+        reward: str = "tracking",
         reward_weights: RewardWeights | dict[str, float] | None = None,
         envelope: Envelope | dict[str, Any] | None = None,
         phi_range: float = 0.25,
@@ -270,6 +325,13 @@ class TaskConfig:
         observation = _choice("observation", observation, OBSERVATION_MODES)
         integral = _choice("integral", integral, INTEGRAL_MODES)
         include_last_action = _flag("include_last_action", include_last_action)
+        reference_rate = _flag("reference_rate", reference_rate)
+        output_rates = _flag("output_rates", output_rates)
+        action_mode = _choice("action_mode", action_mode, ACTION_MODES)
+        action_rate_per_s = _number("action_rate_per_s", action_rate_per_s, lower=0.0, strict=True)
+        # an incremental action moves the input: the agent must see where it is
+        include_last_action = include_last_action or action_mode == "incremental"
+        reward = _choice("reward", reward, REWARDS)
         half = np.array(
             [
                 _number("phi_range", phi_range, lower=0.0, strict=True),
@@ -290,11 +352,20 @@ class TaskConfig:
             observation=observation,
             integral=integral,
             include_last_action=include_last_action,
+            reference_rate=reference_rate,
+            output_rates=output_rates,
+            action_mode=action_mode,
+            action_rate_per_s=action_rate_per_s,
             plant=plant,
-            reward_weights=_dataclass_from(RewardWeights, reward_weights, "reward_weights"),
+            reward=reward,
+            reward_weights=_dataclass_from(
+                RewardWeights, reward_weights, "reward_weights", RewardWeights.for_reward(reward)
+            ),
             envelope=_dataclass_from(Envelope, envelope, "envelope"),
             action_half_range=half,
-            layout=ObservationLayout.build(vehicle_obj, observation, integral, include_last_action),
+            layout=ObservationLayout.build(
+                vehicle_obj, observation, integral, include_last_action, reference_rate, output_rates
+            ),
         )
 
 

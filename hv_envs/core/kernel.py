@@ -57,6 +57,10 @@ class RowFloat(IntEnum):
     U_CMD1 = 11
     U_APP0 = 12  # applied input after faults and limits
     U_APP1 = 13
+    PREV_Y_H = 14  # measured outputs at the previous measurement (for their rates)
+    PREV_Y_V = 15
+    RATE_Y_H = 16  # measured outputs' change over the last control period / control_dt
+    RATE_Y_V = 17
 
 
 class CfgInt(IntEnum):
@@ -71,6 +75,10 @@ class CfgInt(IntEnum):
     LAST_ACTION = 6
     PLANT = 7  # index into config.PLANTS
     INTEGRATOR = 8  # index into hv_envs.models.integrators.INTEGRATORS
+    REWARD = 9  # index into config.REWARDS
+    ACTION_MODE = 10  # index into config.ACTION_MODES
+    REFERENCE_RATE = 11  # observe the prefilter's rates
+    OUTPUT_RATES = 12  # observe the measured outputs' rates
 
 
 class CfgFloat(IntEnum):
@@ -100,6 +108,9 @@ class CfgFloat(IntEnum):
     HALF1 = 21
     SCALE_H = 22
     SCALE_V = 23
+    W_ACTION_RATE = 24
+    W_DEPARTURE_LUMP = 25
+    ACTION_STEP = 26  # largest change of the normalized input per control period (incremental actions)
 
 
 # plain ints: numba types a function that returns IntEnum members of different values poorly
@@ -203,6 +214,43 @@ def _observe_row(mr, rf, fi, ff, x_trim, ci, cf, inv_scales, obs):
     if ci[CfgInt.LAST_ACTION]:
         obs[c] = _clip(rf[RowFloat.LAST_A0] * inv_scales[c], limit)
         obs[c + 1] = _clip(rf[RowFloat.LAST_A1] * inv_scales[c + 1], limit)
+        c += 2
+    if ci[CfgInt.REFERENCE_RATE]:
+        obs[c] = _clip(rf[RowFloat.REF_H_DOT] * inv_scales[c], limit)
+        obs[c + 1] = _clip(rf[RowFloat.REF_V_DOT] * inv_scales[c + 1], limit)
+        c += 2
+    if ci[CfgInt.OUTPUT_RATES]:
+        obs[c] = _clip(rf[RowFloat.RATE_Y_H] * inv_scales[c], limit)
+        obs[c + 1] = _clip(rf[RowFloat.RATE_Y_V] * inv_scales[c + 1], limit)
+
+
+@njit(cache=True, inline="always")
+def _normalized_input(actions, r, i, rfr, ci, cf):
+    """The normalized input of channel ``i``: the clipped action, or the last one moved by it (incremental)."""
+    a = min(max(actions[r, i], -1.0), 1.0)
+    if ci[CfgInt.ACTION_MODE] == 1:
+        return min(max(rfr[RowFloat.LAST_A0 + i] + cf[CfgFloat.ACTION_STEP] * a, -1.0), 1.0)
+    return a
+
+
+@njit(cache=True, inline="always")
+def _score(tr, e_h, e_v, a0, a1, da0, da1, code, steps_left, ci, cf):
+    """Write the reward terms of a step into ``tr`` (see ``RewardWeights``) and return their sum."""
+    limit = cf[CfgFloat.OBS_LIMIT]
+    if ci[CfgInt.REWARD] == 0:  # "tracking": clipped linear errors, survival
+        tr[RewardTerm.TRACKING_H] = -cf[CfgFloat.W_H] * min(abs(e_h), 1.0)
+        tr[RewardTerm.TRACKING_V] = -cf[CfgFloat.W_V] * min(abs(e_v), 1.0)
+        tr[RewardTerm.EFFORT] = -cf[CfgFloat.W_EFFORT] * 0.5 * (a0 * a0 + a1 * a1)
+        tr[RewardTerm.SURVIVAL] = 0.0 if code else 1.0
+    else:  # "quadratic" (v0)
+        tr[RewardTerm.TRACKING_H] = -cf[CfgFloat.W_H] * min(e_h * e_h, limit * limit)
+        tr[RewardTerm.TRACKING_V] = -cf[CfgFloat.W_V] * min(e_v * e_v, limit * limit)
+        tr[RewardTerm.EFFORT] = -cf[CfgFloat.W_EFFORT] * (a0 * a0 + a1 * a1)
+        tr[RewardTerm.SURVIVAL] = 0.0
+    tr[RewardTerm.ACTION_RATE] = -cf[CfgFloat.W_ACTION_RATE] * 0.25 * (abs(da0) + abs(da1))
+    departure = cf[CfgFloat.W_DEPARTURE_LUMP] + cf[CfgFloat.W_DEPARTURE] * steps_left
+    tr[RewardTerm.DEPARTURE] = -departure if code else 0.0
+    return tr[0] + tr[1] + tr[2] + tr[3] + tr[4] + tr[5]
 
 
 @njit(cache=True, inline="always")
@@ -210,8 +258,8 @@ def _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys,
               ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales, scratch):  # fmt: skip
     xr, rir, rfr, fir, ffr, key = x[r], ri[r], rf[r], fi[r], ff[r], keys[r]
     dt = cf[CfgFloat.CONTROL_DT]
-    a0 = min(max(actions[r, 0], -1.0), 1.0)
-    a1 = min(max(actions[r, 1], -1.0), 1.0)
+    a0 = _normalized_input(actions, r, 0, rfr, ci, cf)
+    a1 = _normalized_input(actions, r, 1, rfr, ci, cf)
     step = rir[RowInt.STEPS]
     t0 = step * dt
     rfr[RowFloat.U_CMD0] = u_trim[0] + a0 * cf[CfgFloat.HALF0]
@@ -254,17 +302,16 @@ def _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys,
     e_v = (xr[iv] - x_trim[iv] - rfr[RowFloat.REF_V]) / cf[CfgFloat.SCALE_V]
     e_h = e_h if math.isfinite(e_h) else limit
     e_v = e_v if math.isfinite(e_v) else limit
-    tr = terms[r]
-    tr[RewardTerm.TRACKING_H] = -cf[CfgFloat.W_H] * min(e_h * e_h, limit * limit)
-    tr[RewardTerm.TRACKING_V] = -cf[CfgFloat.W_V] * min(e_v * e_v, limit * limit)
-    tr[RewardTerm.EFFORT] = -cf[CfgFloat.W_EFFORT] * (a0 * a0 + a1 * a1)
-    tr[RewardTerm.DEPARTURE] = -cf[CfgFloat.W_DEPARTURE] * (rir[RowInt.MAX_STEPS] - step) if code else 0.0
-    reward[r] = tr[0] + tr[1] + tr[2] + tr[3]
+    da0, da1 = a0 - rfr[RowFloat.LAST_A0], a1 - rfr[RowFloat.LAST_A1]
+    reward[r] = _score(terms[r], e_h, e_v, a0, a1, da0, da1, code, rir[RowInt.MAX_STEPS] - step, ci, cf)
     rfr[RowFloat.LAST_A0], rfr[RowFloat.LAST_A1] = a0, a1
     if code:
         return
     mr = measured[r]
     _measure_row(xr, mr, fir, ffr, key, step, t)
+    rfr[RowFloat.RATE_Y_H] = (mr[ih] - rfr[RowFloat.PREV_Y_H]) / dt
+    rfr[RowFloat.RATE_Y_V] = (mr[iv] - rfr[RowFloat.PREV_Y_V]) / dt
+    rfr[RowFloat.PREV_Y_H], rfr[RowFloat.PREV_Y_V] = mr[ih], mr[iv]
     integral = ci[CfgInt.INTEGRAL]
     if integral:
         y = mr if integral == 1 else xr  # "measured" integrates what the sensors read
@@ -317,4 +364,6 @@ def observe_rows(rows, x, rf, measured, obs, fi, ff, keys, ci, cf, x_trim, inv_s
     for k in range(rows.shape[0]):
         r = rows[k]
         _measure_row(x[r], measured[r], fi[r], ff[r], keys[r], 0, 0.0)
+        rf[r, RowFloat.PREV_Y_H] = measured[r, ci[CfgInt.I_H]]
+        rf[r, RowFloat.PREV_Y_V] = measured[r, ci[CfgInt.I_V]]
         _observe_row(measured[r], rf[r], fi[r], ff[r], x_trim, ci, cf, inv_scales, obs[r])

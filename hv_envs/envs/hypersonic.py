@@ -43,9 +43,12 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Action Space
 
     ``Box(-1, 1, (2,), float32)``, mapped to input deviations from trim:
-    ``u = u_trim + a * [phi_range, delta_e_range]``, then actuator faults, then the physical
-    limits Phi in [0.05, 1.2] and delta_e in [-30, 30] deg. Actions outside [-1, 1] are clipped;
-    a non-finite action raises ``ValueError``.
+    ``u = u_trim + a_n * [phi_range, delta_e_range]``, then actuator faults, then the physical
+    limits Phi in [0.05, 1.2] and delta_e in [-30, 30] deg. With ``action_mode="absolute"``
+    (default) the normalized input ``a_n`` is the action; with ``"incremental"`` the action is a
+    rate: ``a_n = clip(a_n,prev + action_rate_per_s * control_dt * a, -1, 1)`` from ``a_n = 0``
+    (trim) at reset, and the observation carries ``a_n`` (the ``last_action`` block). Actions
+    outside [-1, 1] are clipped; a non-finite action raises ``ValueError``.
 
     | Num | Action | Min | Max | Unit |
     |-----|--------|-----|-----|------|
@@ -63,7 +66,9 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
     | 2 | reference ``y_ref`` (prefilter output) minus trim: h, V | 1000 ft, 100 ft/s |
     | 2 | measured tracking error ``y_meas - y_ref``: h, V | 1000 ft, 100 ft/s |
     | 2 (optional) | integral of the tracking error (``integral``) | 10 s x the channel scale |
-    | 2 (optional) | last action (``include_last_action=True``) | 1 |
+    | 2 (optional) | last normalized input ``a_n`` (``include_last_action=True``; always with incremental actions) | 1 |
+    | 2 (optional) | reference rate ``dy_ref/dt`` (``reference_rate=True``): h, V | 100 ft/s, 10 ft/s^2 |
+    | 2 (optional) | measured output rate, over one ``control_dt`` (``output_rates=True``): h, V | 100 ft/s, 10 ft/s^2 |
 
     Scales of the measured states: h 1000 ft, V 100 ft/s, alpha and theta 1 deg, q 1 deg/s,
     eta 0.1 ft, eta_dot 2 ft/s.
@@ -74,9 +79,17 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Rewards
 
-    ``-(w_h (e_h / 1000 ft)^2 + w_V (e_V / 100 ft/s)^2) - w_effort |a|^2`` with the TRUE errors,
-    plus ``-departure_per_step * steps_left`` on departure (:class:`RewardWeights`); the terms are
-    in ``info["reward_terms"]`` and sum to the reward.
+    ``reward="tracking"`` (default): every flown step earns
+    ``1 - w_h min(|e_h| / 1000 ft, 1) - w_V min(|e_V| / 100 ft/s, 1) - w_rate mean|a_n - a_n,prev| / 2``
+    (weights 0.45, 0.45, 0.1: in [0, 1]) with the TRUE errors ``e``; a departure ends the
+    episode with ``-5`` (five times the worst per-step cost) and forfeits the survival term of
+    every step left. The return is then a clipped, linear, time-weighted tracking error, the
+    form of the leaderboard's nMAE, and it penalises moving the inputs, not holding them away
+    from trim (a new speed needs a new Phi). ``reward="quadratic"`` is v0's reward:
+    ``-(w_h (e_h / 1000 ft)^2 + w_V (e_V / 100 ft/s)^2) - w_effort |a|^2`` plus
+    ``-departure_per_step * steps_left`` on departure. Weights: :class:`RewardWeights` (a dict
+    overrides the reward's defaults); the terms are in ``info["reward_terms"]`` and sum to the
+    reward.
 
     ## Starting State
 
@@ -115,9 +128,14 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
     | ``integrator`` | see below | ``"rk4"`` or ``"etdrk4"`` |
     | ``observation`` | ``"outputs"`` | ``"outputs"`` (h, V) or ``"full"`` (all states) |
     | ``integral`` | ``"measured"`` | ``"measured"``, ``"true_sensed"`` or ``"none"`` |
-    | ``include_last_action`` | ``False`` | append the last action to the observation |
+    | ``include_last_action`` | ``False`` | append the last normalized input to the observation |
+    | ``reference_rate`` | ``False`` | append the prefilter's rates (a feedforward) |
+    | ``output_rates`` | ``False`` | append the measured outputs' rates |
+    | ``action_mode`` | ``"absolute"`` | ``"absolute"`` or ``"incremental"`` (the action moves the input) |
+    | ``action_rate_per_s`` | 2.0 | incremental actions: normalized input change per s at ``|a| = 1`` |
     | ``plant`` | ``"nonlinear"`` | ``"linear"`` integrates the trim linearization (seed 000's setting) |
-    | ``reward_weights`` | ``RewardWeights()`` | dataclass or dict |
+    | ``reward`` | ``"tracking"`` | ``"tracking"`` (clipped linear, action rate) or ``"quadratic"`` (v0) |
+    | ``reward_weights`` | the reward's | dataclass or dict (overrides the reward's defaults) |
     | ``envelope`` | ``Envelope()`` | dataclass or dict |
     | ``phi_range`` | 0.25 | action half-range of Phi |
     | ``delta_e_range_deg`` | 15.0 | action half-range of delta_e, deg |
@@ -144,7 +162,11 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
       walks) now come from counter-based Philox streams keyed per episode, so randomized
       scenarios draw other values than before for the same seed (deterministic scenarios fly
       the same trajectories); ``info["faults"]`` reports actuator faults as applied during the
-      step (was: evaluated at its end, one step early at an onset).
+      step (was: evaluated at its end, one step early at an onset). The default reward became
+      ``"tracking"`` (clipped linear errors, an action-rate penalty, a survival term and a lump
+      departure penalty; v0's quadratic reward with its effort penalty on the deviation from trim
+      and 4 per step left on departure is ``reward="quadratic"``), and the observation gained the
+      optional ``reference_rate`` and ``output_rates`` blocks and incremental actions.
 
     ## Example
 
@@ -314,7 +336,12 @@ class HypersonicEnv(gym.Env[np.ndarray, np.ndarray]):
             "observation": task.observation,
             "integral": task.integral,
             "include_last_action": task.include_last_action,
+            "reference_rate": task.reference_rate,
+            "output_rates": task.output_rates,
+            "action_mode": task.action_mode,
+            "action_rate_per_s": task.action_rate_per_s,
             "plant": task.plant,
+            "reward": task.reward,
             "reward_weights": asdict(task.reward_weights),
             "envelope": asdict(task.envelope),
             "action_half_range": task.action_half_range.tolist(),
