@@ -317,6 +317,8 @@ class AgentRun:
     obs_var: np.ndarray | None = None
     epsilon: float = 1e-8
     clip_obs: float = 10.0
+    residual: dict[str, float] | None = None
+    """Bounds of a residual agent's :class:`~train.residual.ResidualLaw` (None: the model acts alone)."""
 
 
 @cache
@@ -444,6 +446,7 @@ def read_agent_run(model_path: Path) -> AgentRun:
                 args.get("env"),
                 dict(config.get("env_kwargs", {})),
                 **_normalization(directories, model_path),
+                residual=config.get("residual"),
             )
     params = _rl_zoo_params_dir(model_path)
     if params is not None:
@@ -512,10 +515,14 @@ class ZooAgent:
         import stable_baselines3 as sb3
 
         self.run = read_agent_run(Path(model_path))
-        if env is not None:
+        if env is not None and self.run.residual is None:
             check_observation_space(self.run, _observation_shape(self.run.model_path), env)
         algo = (algo or self.run.algo or _algo_from_zip(self.run.model_path)).lower()
         classes = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}
+        if algo == "recurrent_ppo":
+            from sb3_contrib import RecurrentPPO
+
+            classes[algo] = RecurrentPPO
         if algo not in classes:
             raise ValueError(f"policy {str(model_path)!r}: algo={algo!r} is not allowed; allowed: {sorted(classes)}")
         try:
@@ -527,11 +534,31 @@ class ZooAgent:
         if self._mean is not None:
             self._std = np.sqrt(self.run.obs_var + self.run.epsilon)
             self._clip = self.run.clip_obs
+        self._recurrent = algo == "recurrent_ppo"
+        self._lstm_state: Any = None
+        self._residual = None
+        if self.run.residual is not None:
+            if env is None:
+                raise ValueError(f"policy {str(model_path)!r} is a residual agent: its base law needs the env")
+            from train.residual import ResidualAgent, ResidualLaw
+
+            self._residual = ResidualAgent(self.model, ResidualLaw(env, **self.run.residual), self._normalize)
+
+    def _normalize(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float32)
+        if self._mean is None:
+            return obs
+        return np.clip((obs - self._mean) / self._std, -self._clip, self._clip).astype(np.float32)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        obs = np.asarray(observation, dtype=np.float32)
-        if self._mean is not None:
-            obs = np.clip((obs - self._mean) / self._std, -self._clip, self._clip).astype(np.float32)
+        if self._residual is not None:
+            return self._residual.predict(observation, episode_start=episode_start, deterministic=deterministic)
+        obs = self._normalize(observation)
+        if self._recurrent and state is None:  # the evaluator passes no state: keep the LSTM's here
+            action, self._lstm_state = self.model.predict(
+                obs, state=self._lstm_state, episode_start=episode_start, deterministic=deterministic
+            )
+            return action, None
         return self.model.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
 
 

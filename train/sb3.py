@@ -36,10 +36,8 @@ from train.evaluate import git_revision
 __all__ = ["TrainArgs", "main", "make_vec_env", "parse_hyperparameter", "train", "write_obs_normalization"]
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
-ALGOS = ("ppo", "sac", "td3")
-# validation scenarios, never flown by the leaderboard: checkpoints are not chosen on the test set
+ALGOS = ("ppo", "sac", "td3", "recurrent_ppo")
 VEC_ENVS = ("batched", "dummy")
-HELD_OUT_EVAL = ("validation_sensor_bias_h", "validation_actuator_gain")
 
 
 @dataclass
@@ -62,18 +60,16 @@ class TrainArgs:
     """Run directory; default runs/sb3/<algo>_<env>_s<seed>."""
     resume: bool = False
     """Continue from the latest checkpoint in the run directory."""
-    eval_freq: int = 10_000
-    """Evaluate on the held-out fault set every this many steps (0: never)."""
+    eval_freq: int = 50_000
+    """Score on the validation set (train.validation) every this many steps and keep the best (0: never)."""
     checkpoint_freq: int = 20_000
     """Checkpoint every this many steps."""
     progress_bar: bool = True
     """Show a progress bar."""
     vec_env: str = "batched"
     """Training envs: "batched" (the vector env) or "dummy" (a DummyVecEnv of single envs)."""
-
-
-def _target(env_id: str) -> str:
-    return "actuator" if "Actuator" in env_id else "sensor"
+    residual: bool = False
+    """Train a residual agent on top of lqr_integral (train.residual; bounds from the file's ``residual`` key)."""
 
 
 def load_hyperparams(args: TrainArgs) -> dict[str, Any]:
@@ -224,15 +220,61 @@ def write_obs_normalization(vec_normalize: Any, path: Path) -> None:
     path.write_text(json.dumps({**data, "clip_obs": vec_normalize.clip_obs}))
 
 
+def _algorithm(name: str) -> type:
+    import stable_baselines3 as sb3
+
+    if name == "recurrent_ppo":
+        try:
+            from sb3_contrib import RecurrentPPO
+        except ImportError as err:  # pragma: no cover - sb3-contrib is in the train extra
+            raise ValueError("algo='recurrent_ppo' needs sb3-contrib: pip install 'hv-ftc-bench[train]'") from err
+        return RecurrentPPO
+    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[name]
+
+
+def _save_run(model: Any, directory: Path) -> None:
+    """The model and its observation normalization (``vecnormalize.pkl`` and JSON) into ``directory``."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    directory.mkdir(parents=True, exist_ok=True)
+    model.save(directory / "model.zip")
+    if isinstance(model.get_env(), VecNormalize):
+        vn = model.get_env()
+        vn.save(str(directory / "vecnormalize.pkl"))
+        write_obs_normalization(vn, directory / "obs_normalization.json")
+
+
+def make_batched_act(model: Any, env_id: str, env_kwargs: dict[str, Any], residual: dict[str, float] | None) -> Any:
+    """The trained policy as a batched ``act(obs, starts)`` on the env's observation (train.validation)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    venv = model.get_env()
+    normalize = venv.normalize_obs if isinstance(venv, VecNormalize) else (lambda o: o)
+    if residual is not None:
+        from train.residual import ResidualAgent, ResidualLaw
+
+        agent = ResidualAgent(model, ResidualLaw(gym.make(env_id, **env_kwargs), **residual), normalize)
+        return lambda obs, starts: agent.predict(obs, episode_start=starts)[0]
+    recurrent = {"state": None}
+
+    def act(obs: np.ndarray, starts: np.ndarray) -> np.ndarray:
+        action, recurrent["state"] = model.predict(
+            normalize(obs), state=recurrent["state"], episode_start=starts, deterministic=True
+        )
+        return action
+
+    return act
+
+
 def train(args: TrainArgs) -> Path:
     """Run one training; return the run directory."""
-    import stable_baselines3 as sb3
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.logger import configure
-    from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.utils import set_random_seed
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from train.validation import ValidationCallback
 
     if args.algo not in ALGOS:
         raise ValueError(f"algo={args.algo!r} is not allowed; allowed: {ALGOS}")
@@ -246,14 +288,18 @@ def train(args: TrainArgs) -> Path:
     normalize = parse_hyperparameter(hp.pop("normalize", False))
     wrappers = _wrappers(hp.pop("env_wrapper", None))
     noise_type, noise_std = hp.pop("noise_type", None), float(hp.pop("noise_std", 0.1))
-    env_kwargs = {**default_env_kwargs(args.env), **args.env_kwargs}
+    residual_hp = hp.pop("residual", None)
+    residual = {"ref_bound": 1.0, "input_bound": 0.2, **(residual_hp or {})} if args.residual else None
+    env_kwargs = {**default_env_kwargs(args.env), **hp.pop("env_kwargs", {}), **args.env_kwargs}
     policy = hp.pop("policy", "MlpPolicy")
     algo_kwargs = {k: parse_hyperparameter(v) for k, v in hp.items()}
     if noise_type == "normal":
         from stable_baselines3.common.noise import NormalActionNoise
 
-        algo_kwargs["action_noise"] = NormalActionNoise(np.zeros(2), noise_std * np.ones(2))
-    out = Path(args.out or Path("runs") / "sb3" / f"{args.algo}_{args.env}_s{args.seed}")
+        n_act = 4 if residual is not None else 2
+        algo_kwargs["action_noise"] = NormalActionNoise(np.zeros(n_act), noise_std * np.ones(n_act))
+    kind = f"{args.algo}_residual" if residual is not None else args.algo
+    out = Path(args.out or Path("runs") / "sb3" / f"{kind}_{args.env}_s{args.seed}")
     out.mkdir(parents=True, exist_ok=True)
 
     set_random_seed(args.seed)
@@ -261,18 +307,28 @@ def train(args: TrainArgs) -> Path:
     if args.vec_env not in VEC_ENVS:
         raise ValueError(f"vec_env={args.vec_env!r} is not allowed; allowed: {VEC_ENVS}")
     venv = make_vec_env(args.env, n_envs, args.seed, env_kwargs, wrappers, batched=args.vec_env == "batched")
+    if residual is not None:
+        from train.residual import ResidualLaw, ResidualVecEnv
+
+        venv = ResidualVecEnv(venv, ResidualLaw(gym.make(args.env, **env_kwargs), **residual))
     normalize_kwargs = normalize if isinstance(normalize, dict) else ({} if normalize else None)
     checkpoints = sorted(out.glob("checkpoints/model_*_steps.zip"), key=lambda p: int(p.stem.split("_")[-2]))
-    cls = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[args.algo]
+    cls = _algorithm(args.algo)
     if args.resume and checkpoints:
         latest = checkpoints[-1]
         steps = latest.stem.split("_")[-2]
-        venv = VecNormalize.load(str(out / "checkpoints" / f"model_vecnormalize_{steps}_steps.pkl"), venv)
+        vecnormalize = out / "checkpoints" / f"model_vecnormalize_{steps}_steps.pkl"
+        if vecnormalize.is_file():
+            venv = VecNormalize.load(str(vecnormalize), venv)
         model = cls.load(str(latest), env=venv, device="cpu")
     else:
         if normalize_kwargs is not None:
             venv = VecNormalize(venv, gamma=algo_kwargs.get("gamma", 0.99), **normalize_kwargs)
         model = cls(policy, venv, seed=args.seed, device="cpu", verbose=0, **algo_kwargs)
+        if residual is not None:
+            from train.residual import zero_last_layer
+
+            zero_last_layer(model)  # the agent starts as exactly lqr_integral
     formats = ["csv"]
     try:
         import tensorboard  # noqa: F401
@@ -289,7 +345,6 @@ def train(args: TrainArgs) -> Path:
     else:
         print(f"CSV log directory: {out / 'logs'} (tensorboard is not installed)", flush=True)
 
-    eval_env = None
     callbacks = [
         CheckpointCallback(
             max(args.checkpoint_freq // n_envs, 1),
@@ -299,28 +354,21 @@ def train(args: TrainArgs) -> Path:
         )
     ]
     if args.eval_freq:
-        scenario = HELD_OUT_EVAL[1] if _target(args.env) == "actuator" else HELD_OUT_EVAL[0]
-        eval_env = DummyVecEnv(
-            [lambda: Monitor(gym.make(args.env, scenario=scenario, **{**env_kwargs, "episode_s": 60.0}))]
+        validation = ValidationCallback(
+            args.env,
+            env_kwargs,
+            lambda m: make_batched_act(m, args.env, env_kwargs, residual),
+            out,
+            args.eval_freq,
+            lambda directory: _save_run(model, directory),
         )
-        if isinstance(venv, VecNormalize):
-            eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
-            eval_env.obs_rms = venv.obs_rms
-        callbacks.append(
-            EvalCallback(
-                eval_env,
-                eval_freq=max(args.eval_freq // n_envs, 1),
-                n_eval_episodes=1,
-                log_path=str(out / "eval"),
-                deterministic=True,
-                verbose=0,
-            )
-        )
+        callbacks.append(validation)
     config = {
         "args": asdict(args),
         "hyperparams": raw_hp,
         "n_timesteps": n_timesteps,
         "env_kwargs": env_kwargs,
+        "residual": residual,
         "package_version": hv_envs.__version__,
         "git_revision": git_revision(),
     }
@@ -343,19 +391,20 @@ def train(args: TrainArgs) -> Path:
             reset_num_timesteps=not args.resume,
             progress_bar=args.progress_bar,
         )
+        if args.eval_freq:
+            validation.validate()  # the final policy is a candidate too
     except KeyboardInterrupt:
         print(f"interrupted at {model.num_timesteps} steps; saving")
     finally:
         signal.signal(signal.SIGTERM, previous_handler)
         wall = earlier_wall + time.perf_counter() - started
-        model.save(out / "model.zip")
-        if isinstance(model.get_env(), VecNormalize):
-            vn = model.get_env()
-            vn.save(str(out / "vecnormalize.pkl"))
-            write_obs_normalization(vn, out / "obs_normalization.json")
+        _save_run(model, out)
         config["num_timesteps"] = int(model.num_timesteps)
         config["wall_time_s"] = wall
+        config["env_steps_per_s"] = int(model.num_timesteps) / wall if wall > 0 else None
         (out / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
+        if (out / "best").is_dir():
+            (out / "best" / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
     return out
 
 
@@ -411,7 +460,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--eval-freq",
         type=int,
         default=defaults.eval_freq,
-        help="evaluate on a held-out fault every N steps, 0: never (default: %(default)s)",
+        help="score on the validation set every N steps and keep the best in <out>/best, 0: never "
+        "(default: %(default)s)",
     )
     parser.add_argument(
         "--checkpoint-freq",
@@ -430,6 +480,11 @@ def build_parser() -> argparse.ArgumentParser:
         default=defaults.vec_env,
         choices=VEC_ENVS,
         help="training envs: the batched vector env or a DummyVecEnv of single envs (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--residual",
+        action="store_true",
+        help="train a residual agent on top of lqr_integral (train.residual; needs observation='full')",
     )
     return parser
 
@@ -451,6 +506,7 @@ def main(argv: list[str] | None = None) -> None:
             a.checkpoint_freq,
             a.progress_bar,
             a.vec_env,
+            a.residual,
         )
     )
     print(f"saved to {out}")

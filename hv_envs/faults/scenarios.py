@@ -51,6 +51,11 @@ SEED001_COMMAND = Command(times_s=(0.0,), h_ft=(1000.0,), V_ftps=(100.0,), zeta=
 #: through seed 000's prefilter zeta = 0.95, wn = 0.03 rad/s.
 SEED000_COMMAND = Command(times_s=(0.0, 250.0), h_ft=(1000.0, -1000.0), V_ftps=(100.0, -100.0), zeta=0.95, omega_n=0.03)
 
+#: The validation set's switched command (seed 000's form with other levels and switch time).
+VALIDATION_SWITCH_COMMAND = Command(
+    times_s=(0.0, 100.0), h_ft=(-800.0, 800.0), V_ftps=(-80.0, 80.0), zeta=0.95, omega_n=0.03
+)
+
 FAMILIES = ("nominal", "design", "held_out", "validation")
 SEVERITIES = ("easy", "medium", "hard")
 
@@ -424,6 +429,22 @@ def _validation() -> list[Scenario]:
     is not a choice made on the test set.
     """
     return [
+        Scenario(
+            "validation_nominal",
+            "Validation: no fault; a climb or descent of 800-1200 ft and 80-120 ft/s, size and sign drawn",
+            "validation",
+            command=HELD_OUT_COMMAND,
+        ),
+        Scenario(
+            "validation_sensor_gain",
+            "Validation: h and V sensor gains drawn in [0.42, 0.58], a descent-then-climb switched at 100 s "
+            "through seed 000's prefilter, omega(t) disturbance",
+            "validation",
+            faults=(_sensor("h", "gain", bounds=(0.42, 0.58)), _sensor("V", "gain", bounds=(0.42, 0.58))),
+            command=VALIDATION_SWITCH_COMMAND,
+            disturbance=Disturbance("seed000"),
+            duration_s=200.0,
+        ),
         Scenario(
             "validation_sensor_bias_h",
             "Validation: altitude sensor bias drawn in [200, 300] ft from an onset drawn in 40-60 s",

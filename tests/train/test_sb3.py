@@ -65,7 +65,7 @@ def test_same_seed_same_actions(tmp_path, monkeypatch):
     second = train(
         TrainArgs("ppo", "HypersonicSensorFault-v0", 256, 3, out=str(tmp_path / "b"), eval_freq=0, progress_bar=False)
     )
-    env = gym.make("HypersonicSensorFault-v0", observation="full", include_last_action=True)
+    env = gym.make("HypersonicSensorFault-v0", **json.loads((first / "config.json").read_text())["env_kwargs"])
     obs, _ = env.reset(seed=1)
     batch = np.stack([obs, obs * 0.5])
     a = ZooAgent(first / "model.zip", "ppo").predict(batch)[0]

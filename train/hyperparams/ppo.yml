@@ -16,7 +16,7 @@ HypersonicSensorFault-v0:
         episode_s: 60.0
   n_steps: 256
   batch_size: 1024
-  gamma: 0.99
+  gamma: 0.995
   gae_lambda: 0.95
   n_epochs: 10
   learning_rate: 3.0e-4
@@ -35,7 +35,7 @@ HypersonicActuatorFault-v0:
         episode_s: 60.0
   n_steps: 256
   batch_size: 1024
-  gamma: 0.99
+  gamma: 0.995
   gae_lambda: 0.95
   n_epochs: 10
   learning_rate: 3.0e-4
@@ -54,7 +54,7 @@ FlexibleHypersonicSensorFault-v0:
         episode_s: 60.0
   n_steps: 256
   batch_size: 1024
-  gamma: 0.99
+  gamma: 0.995
   gae_lambda: 0.95
   n_epochs: 10
   learning_rate: 3.0e-4
@@ -73,7 +73,7 @@ FlexibleHypersonicActuatorFault-v0:
         episode_s: 60.0
   n_steps: 256
   batch_size: 1024
-  gamma: 0.99
+  gamma: 0.995
   gae_lambda: 0.95
   n_epochs: 10
   learning_rate: 3.0e-4

@@ -1,0 +1,120 @@
+"""Residual agent on lqr_integral, validation-set checkpoint selection, RecurrentPPO."""
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import hv_envs  # noqa: F401
+from baselines.lqr import LQRIntegralPolicy
+from train.policies import ZooAgent
+from train.residual import ResidualAgent, ResidualLaw
+from train.sb3 import HYPERPARAMS_DIR, TrainArgs, train
+from train.validation import VALIDATION_SETS, validation_score
+
+ID = "HypersonicActuatorFault-v0"
+KWARGS = {"observation": "full", "include_last_action": True, "reference_rate": True, "output_rates": True}
+
+
+class _Zero:
+    """A model whose every action is zero (what a zeroed last layer gives deterministically)."""
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.zeros((np.asarray(obs).shape[0], 4), dtype=np.float32), None
+
+
+def test_a_zero_residual_is_exactly_lqr_integral():
+    env = gym.make(ID, **KWARGS)
+    lqr, agent = LQRIntegralPolicy(env), ResidualAgent(_Zero(), ResidualLaw(env), lambda o: o)
+    obs, _ = env.reset(seed=0)
+    start = True
+    for _ in range(300):
+        a_lqr, _ = lqr.predict(obs, episode_start=np.array([start]))
+        a_res, _ = agent.predict(obs, episode_start=np.array([start]))
+        np.testing.assert_allclose(a_res, a_lqr, atol=1e-6)
+        start = False
+        obs, _, terminated, truncated, _ = env.step(a_lqr)
+        assert not (terminated or truncated)
+
+
+def test_the_residual_moves_the_point_the_loop_settles_at():
+    # a constant shift of the integrator's input: the measured h error settles at ref_bound * a_ref
+    env = gym.make(ID, scenario="nominal", **KWARGS)
+    law = ResidualLaw(env, ref_bound=1.0, input_bound=0.0)
+    law.reset(1)
+    obs, _ = env.reset(seed=0)
+    for _ in range(int(200 / env.unwrapped.control_dt)):
+        obs, _, terminated, _, info = env.step(law.act(obs[None], np.array([[0.1, 0.0, 0.0, 0.0]]))[0])
+        assert not terminated
+    err_h = obs[env.unwrapped.observation_names.index("err_h")] * 1000.0
+    assert err_h == pytest.approx(100.0, abs=5.0)
+
+
+def test_bad_residual_bounds_raise():
+    env = gym.make(ID, **KWARGS)
+    with pytest.raises(ValueError, match="ref_bound must be a finite number >= 0"):
+        ResidualLaw(env, ref_bound=-1.0)
+    with pytest.raises(ValueError, match="action_mode='absolute'"):
+        ResidualLaw(gym.make(ID, action_mode="incremental", observation="full"))
+
+
+def test_validation_score_of_lqr_integral_is_finite_and_covers_the_set():
+    env = gym.make(ID, **KWARGS)
+    agent = ResidualAgent(_Zero(), ResidualLaw(env), lambda o: o)
+    result = validation_score(ID, KWARGS, lambda obs, starts: agent.predict(obs, episode_start=starts)[0], (1000,))
+    assert set(result) == {"score", "departures", *(f"score/{s}" for s in VALIDATION_SETS["actuator"])}
+    assert 0.0 < result["score"] < 1.0 and result["departures"] == 0.0
+
+
+def _tiny(monkeypatch, **extra):
+    import train.sb3 as sb3_module
+
+    original = sb3_module.load_hyperparams
+
+    def tiny(args):
+        hp = original(args)
+        hp.update({"n_steps": 64, "batch_size": 64, "n_epochs": 1, "n_envs": 2, **extra})
+        return hp
+
+    monkeypatch.setattr(sb3_module, "load_hyperparams", tiny)
+
+
+def test_residual_training_starts_at_the_base_law_and_keeps_the_best_on_validation(tmp_path, monkeypatch):
+    _tiny(monkeypatch)
+    args = TrainArgs(
+        algo="ppo", env=ID, timesteps=256, out=str(tmp_path / "run"), eval_freq=128, checkpoint_freq=128,
+        progress_bar=False, residual=True,
+    )  # fmt: skip
+    out = train(args)
+    rows = (out / "validation.csv").read_text().splitlines()
+    assert rows[0].startswith("timesteps,") and len(rows) >= 3
+    selection = json.loads((out / "best" / "selection.json").read_text())
+    scores = [float(r.split(",")[rows[0].split(",").index("score")]) for r in rows[1:]]
+    assert selection["score"] == min(scores) and selection["rule"] == "lowest validation score"
+    # before any update the zero last layer makes the agent lqr_integral: the first row is its score
+    env = gym.make(ID, **KWARGS)
+    base = ResidualAgent(_Zero(), ResidualLaw(env), lambda o: o)
+    expected = validation_score(ID, KWARGS, lambda obs, starts: base.predict(obs, episode_start=starts)[0])
+    assert scores[0] == pytest.approx(expected["score"], rel=1e-6)
+    agent = ZooAgent(out / "best" / "model.zip", env=env)
+    obs, _ = env.reset(seed=0)
+    action, _ = agent.predict(obs, episode_start=np.array([True]))
+    assert action.shape == (2,) and np.all(np.abs(action) <= 1.0)
+
+
+def test_recurrent_ppo_trains_and_flies_through_the_zoo_loader(tmp_path, monkeypatch):
+    _tiny(monkeypatch, policy="MlpLstmPolicy")
+    args = TrainArgs(
+        algo="recurrent_ppo", env=ID, timesteps=128, out=str(tmp_path / "lstm"), eval_freq=0, checkpoint_freq=128,
+        progress_bar=False, config=str(HYPERPARAMS_DIR / "ppo.yml"),
+    )  # fmt: skip
+    out = train(args)
+    env = gym.make(ID, **json.loads((out / "config.json").read_text())["env_kwargs"])
+    agent = ZooAgent(out / "model.zip", env=env)
+    obs, _ = env.reset(seed=0)
+    first, _ = agent.predict(obs, episode_start=np.array([True]))
+    second, _ = agent.predict(obs, episode_start=np.array([False]))
+    again, _ = agent.predict(obs, episode_start=np.array([True]))
+    np.testing.assert_array_equal(first, again)  # the LSTM state is kept between calls and reset at a start
+    assert first.shape == (2,) and second.shape == (2,)

@@ -1,0 +1,181 @@
+"""A residual agent: RL on top of ``lqr_integral``, acting where the LQR's integrators cannot fight it.
+
+The base law is the leaderboard's ``lqr_integral`` (:class:`baselines.lqr.LQRIntegralPolicy`,
+the same gains): ``u = -Kx x_s - Ki z`` with ``z`` the integral of the scaled measured tracking
+error. Added to ``u``, a residual fights that integrator (it integrates the offset away), so the
+agent acts in two places instead (:class:`ResidualLaw`):
+
+* on the **integrator's input**: ``z += dt (e_s - ref_bound * a_ref)``, which moves the point the
+  loop settles at to ``e_meas = ref_bound * a_ref`` (scaled units: 1 = 1000 ft, 100 ft/s), the
+  offset a sensor-gain fault needs and the LQR cannot find, since it sees only measurements;
+* on the input, bounded: ``u += input_bound * a_u`` (transients, actuator faults).
+
+The agent's action is ``[a_ref_h, a_ref_V, a_Phi, a_delta_e]`` in ``[-1, 1]``; its observation is
+the env's plus the law's own integral ``z / 10 s``. With its last layer initialised to zero
+(:func:`zero_last_layer`) the agent starts as exactly ``lqr_integral``. One implementation serves
+training (:class:`ResidualVecEnv`, an SB3 ``VecEnvWrapper`` over the batched env), validation and
+the leaderboard (:class:`ResidualAgent`, SB3's ``predict``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+__all__ = ["ResidualAgent", "ResidualLaw", "ResidualVecEnv", "zero_last_layer"]
+
+#: Integral entries of the agent's observation: ``z / INTEGRAL_OBS_S``.
+INTEGRAL_OBS_S = 10.0
+
+
+class ResidualLaw:
+    """The base LQR with the residual's two entry points, for ``N`` rows at once.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        A single env of the training's id and kwargs (``observation="full"``): the LQR is
+        designed on its linearization and reads its observation layout.
+    ref_bound : float
+        Largest shift of the integrator's input, scaled units (1 = 1000 ft, 100 ft/s).
+    input_bound : float
+        Largest residual input, normalized action units.
+    """
+
+    def __init__(self, env: gym.Env, ref_bound: float = 1.0, input_bound: float = 0.2) -> None:
+        from baselines.lqr import LQRIntegralPolicy
+
+        for name, value in (("ref_bound", ref_bound), ("input_bound", input_bound)):
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        base = env.unwrapped
+        if base.task.action_mode != "absolute":
+            raise ValueError(f"the residual law needs action_mode='absolute', got {base.task.action_mode!r}")
+        lqr = LQRIntegralPolicy(env)
+        self.kx, self.ki = lqr._kx, lqr._ki
+        reader = lqr.reader
+        names = reader.names
+        self.x_index = [names.index(f"meas_{s}") for s in lqr.states]
+        self.e_index = [names.index(f"err_{c}") for c in lqr.outputs]
+        self.x_gain = reader.scales[self.x_index] * lqr._tx_inv  # observation -> the LQR's scaled state
+        self.e_gain = reader.scales[self.e_index] * lqr._ty_inv
+        self.dt = base.control_dt
+        self.ref_bound, self.input_bound = float(ref_bound), float(input_bound)
+        self.n_obs = len(names) + len(self.e_index)
+        self.n_act = len(self.e_index) + self.kx.shape[0]
+        self.z = np.zeros((0, len(self.e_index)))
+
+    def reset(self, n: int, rows: np.ndarray | None = None) -> None:
+        """Zero the integral of ``rows`` (all rows if ``None``) of a batch of ``n``."""
+        if self.z.shape[0] != n or rows is None:
+            self.z = np.zeros((n, len(self.e_index)))
+        else:
+            self.z[rows] = 0.0
+
+    def observe(self, obs: np.ndarray, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """The agent's observation of ``rows``: the env's, then ``z / 10 s``. ``(K, m) -> (K, m + 2)``."""
+        return np.concatenate([obs, self.z[rows] / INTEGRAL_OBS_S], axis=1).astype(np.float32)
+
+    def act(self, obs: np.ndarray, residual: np.ndarray) -> np.ndarray:
+        """The env action for the env observation ``obs`` and the agent's action; advances ``z``."""
+        residual = np.clip(np.asarray(residual, dtype=float).reshape(obs.shape[0], self.n_act), -1.0, 1.0)
+        x = np.asarray(obs, dtype=float)[:, self.x_index] * self.x_gain
+        e = np.asarray(obs, dtype=float)[:, self.e_index] * self.e_gain
+        p = len(self.e_index)
+        u = -x @ self.kx.T - self.z @ self.ki.T + self.input_bound * residual[:, p:]
+        self.z = self.z + self.dt * (e - self.ref_bound * residual[:, :p])
+        return np.clip(u, -1.0, 1.0).astype(np.float32)
+
+
+def _vec_env_wrapper() -> type:
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    return VecEnvWrapper
+
+
+class ResidualVecEnv(_vec_env_wrapper()):
+    """SB3 ``VecEnvWrapper``: the agent's actions go through :class:`ResidualLaw` into the env."""
+
+    def __init__(self, venv: Any, law: ResidualLaw) -> None:
+        from gymnasium import spaces
+
+        self.law = law
+        obs_space = spaces.Box(-np.inf, np.inf, (law.n_obs,), np.float32)
+        act_space = spaces.Box(-1.0, 1.0, (law.n_act,), np.float32)
+        super().__init__(venv, observation_space=obs_space, action_space=act_space)
+        self._obs: np.ndarray | None = None
+
+    def reset(self) -> np.ndarray:
+        self._obs = self.venv.reset()
+        self.law.reset(self.num_envs)
+        return self.law.observe(self._obs)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self.venv.step_async(self.law.act(self._obs, actions))
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        done_rows = np.flatnonzero(dones)
+        for i in done_rows:  # the terminal observation with the integral it ended with
+            infos[i]["terminal_observation"] = self.law.observe(infos[i]["terminal_observation"][None], [i])[0]
+        if done_rows.size:
+            self.law.reset(self.num_envs, done_rows)
+        self._obs = obs
+        return self.law.observe(obs), rewards, dones, infos
+
+
+def zero_last_layer(model: Any) -> None:
+    """Make an SB3 actor's mean action exactly zero at start (PPO/A2C ``action_net``; SAC/TD3 ``mu``)."""
+    import torch
+
+    policy = model.policy
+    layers = []
+    if hasattr(policy, "action_net"):
+        layers.append(policy.action_net)
+    actor = getattr(policy, "actor", None)
+    if actor is not None:
+        mu = getattr(actor, "mu", None)
+        layers.append(mu[-2] if isinstance(mu, torch.nn.Sequential) else mu)
+        target = getattr(policy, "actor_target", None)
+        if target is not None:
+            tmu = target.mu
+            layers.append(tmu[-2] if isinstance(tmu, torch.nn.Sequential) else tmu)
+    if not layers:
+        raise ValueError(f"no last actor layer found on {type(policy).__name__}")
+    with torch.no_grad():
+        for layer in layers:
+            layer.weight.zero_()
+            layer.bias.zero_()
+
+
+class ResidualAgent:
+    """A trained residual agent as a leaderboard policy (SB3's ``predict`` on the env's observation).
+
+    Parameters
+    ----------
+    model : stable_baselines3 model
+        The trained agent.
+    law : ResidualLaw
+        The base law with the training's bounds.
+    normalize : callable
+        The training's observation normalization (``VecNormalize.normalize_obs``) or identity.
+    """
+
+    def __init__(self, model: Any, law: ResidualLaw, normalize: Any) -> None:
+        self.model, self.law, self.normalize = model, law, normalize
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = np.asarray(observation, dtype=np.float32)
+        single = obs.ndim == 1
+        batch = obs[None] if single else obs
+        n = batch.shape[0]
+        starts = np.zeros(n, dtype=bool) if episode_start is None else np.atleast_1d(episode_start).astype(bool)
+        if self.law.z.shape[0] != n:
+            self.law.reset(n)
+        elif starts.any():
+            self.law.reset(n, np.flatnonzero(starts))
+        residual, _ = self.model.predict(self.normalize(self.law.observe(batch)), deterministic=deterministic)
+        action = self.law.act(batch, residual)
+        return (action[0] if single else action), None
