@@ -55,7 +55,7 @@ class TrainArgs:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     """Extra gym.make kwargs (merged over the hyper-parameter file's env_kwargs)."""
     config: str | None = None
-    """Hyper-parameter file (rl-zoo format); default train/hyperparams/<algo>.yml."""
+    """Hyper-parameter file (rl-zoo format); default train/hyperparams/<algo>.yml (residual_<algo>.yml with residual)."""
     out: str | None = None
     """Run directory; default runs/sb3/<algo>_<env>_s<seed>."""
     resume: bool = False
@@ -74,7 +74,8 @@ class TrainArgs:
 
 def load_hyperparams(args: TrainArgs) -> dict[str, Any]:
     """The hyper-parameters of ``args.env`` from the rl-zoo file (a copy, keys as in rl-zoo)."""
-    path = Path(args.config) if args.config else HYPERPARAMS_DIR / f"{args.algo}.yml"
+    default = f"residual_{args.algo}.yml" if args.residual else f"{args.algo}.yml"
+    path = Path(args.config) if args.config else HYPERPARAMS_DIR / default
     table = yaml.safe_load(path.read_text())
     if args.env not in table:
         raise ValueError(f"{path} has no entry for env {args.env!r}; it has {sorted(table)}")
@@ -290,6 +291,7 @@ def train(args: TrainArgs) -> Path:
     noise_type, noise_std = hp.pop("noise_type", None), float(hp.pop("noise_std", 0.1))
     residual_hp = hp.pop("residual", None)
     residual = {"ref_bound": 1.0, "input_bound": 0.2, **(residual_hp or {})} if args.residual else None
+    warmup = int(residual.pop("critic_warmup_steps", 0)) if residual is not None else 0
     env_kwargs = {**default_env_kwargs(args.env), **hp.pop("env_kwargs", {}), **args.env_kwargs}
     policy = hp.pop("policy", "MlpPolicy")
     algo_kwargs = {k: parse_hyperparameter(v) for k, v in hp.items()}
@@ -353,6 +355,10 @@ def train(args: TrainArgs) -> Path:
             save_vecnormalize=True,
         )
     ]
+    if warmup:
+        from train.residual import CriticWarmup
+
+        callbacks.append(CriticWarmup(warmup))
     if args.eval_freq:
         validation = ValidationCallback(
             args.env,
@@ -369,6 +375,7 @@ def train(args: TrainArgs) -> Path:
         "n_timesteps": n_timesteps,
         "env_kwargs": env_kwargs,
         "residual": residual,
+        "critic_warmup_steps": warmup,
         "package_version": hv_envs.__version__,
         "git_revision": git_revision(),
     }

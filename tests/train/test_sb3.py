@@ -120,10 +120,13 @@ def test_interrupt_then_resume_continues_the_step_count(tmp_path, monkeypatch):
 
 
 def test_hyperparams_cover_every_id():
-    for algo in ("ppo", "sac", "td3"):
+    for algo in ("ppo", "sac", "td3", "recurrent_ppo"):
         for env_id in hv_envs.ENV_IDS:
             hp = load_hyperparams(TrainArgs(algo=algo, env=env_id))
-            assert hp["n_timesteps"] > 0 and "env_wrapper" in hp
+            assert hp["n_timesteps"] > 0 and "env_wrapper" in hp and hp["gamma"] == 0.995
+    for env_id in hv_envs.ENV_IDS:
+        hp = load_hyperparams(TrainArgs(algo="ppo", env=env_id, residual=True))
+        assert hp["residual"]["critic_warmup_steps"] > 0
     with pytest.raises(ValueError, match="algo='a2c'"):
         train(TrainArgs(algo="a2c"))
 

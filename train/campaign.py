@@ -1,0 +1,133 @@
+"""The training campaign behind the zoo's second generation: every run, resumable, N at a time.
+
+    python -m train.campaign [--workers 2] [--only PATTERN] [--list]
+
+Each job is one ``python -m train.sb3`` run into ``runs/campaign/<name>`` (checkpoints,
+validation-set selection in ``best/``, logs). A job whose ``config.json`` already records its
+step count is skipped; an interrupted one resumes from its latest checkpoint. Jobs run in the
+order of :data:`JOBS`: the shipped agents' seeds first, then the ablations.
+"""
+
+from __future__ import annotations
+
+import argparse
+import fnmatch
+import json
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = ["ABLATION", "JOBS", "SHORT", "Job", "run"]
+
+ROOT = Path("runs") / "campaign"
+SHORT = {
+    "HypersonicSensorFault-v0": "rigid_sensor",
+    "HypersonicActuatorFault-v0": "rigid_actuator",
+    "FlexibleHypersonicSensorFault-v0": "flexible_sensor",
+    "FlexibleHypersonicActuatorFault-v0": "flexible_actuator",
+}
+SEEDS = (0, 1, 2)
+
+
+@dataclass(frozen=True)
+class Job:
+    """One training run."""
+
+    name: str
+    algo: str
+    env: str
+    seed: int
+    timesteps: int
+    residual: bool = False
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+
+    def command(self, root: Path) -> list[str]:
+        cmd = [sys.executable, "-m", "train.sb3", "--algo", self.algo, "--env", self.env, "--seed", str(self.seed)]
+        cmd += ["--timesteps", str(self.timesteps), "--out", str(root / self.name), "--resume"]
+        cmd += ["--eval-freq", "100000", "--no-progress-bar"]
+        if self.residual:
+            cmd.append("--residual")
+        if self.env_kwargs:
+            cmd += ["--env-kwargs", json.dumps(self.env_kwargs)]
+        return cmd
+
+    def done(self, root: Path) -> bool:
+        config = root / self.name / "config.json"
+        return config.is_file() and json.loads(config.read_text()).get("num_timesteps", 0) >= self.timesteps
+
+
+def _main_jobs() -> list[Job]:
+    jobs = []
+    for seed in SEEDS:
+        for env, short in SHORT.items():
+            jobs.append(Job(f"ppo_residual_{short}_s{seed}", "ppo", env, seed, 1_000_000, residual=True))
+            jobs.append(Job(f"ppo_{short}_s{seed}", "ppo", env, seed, 1_000_000))
+    return jobs
+
+
+#: Reward x observation ablation on HypersonicActuatorFault-v0 (PPO, seed 0, 1M steps); the
+#: fourth cell (tracking reward, rate observations) is the main run ``ppo_rigid_actuator_s0``.
+ABLATION = {
+    "ablation_ppo_quadratic_rates": {"reward": "quadratic"},
+    "ablation_ppo_tracking_norates": {"reference_rate": False, "output_rates": False},
+    "ablation_ppo_quadratic_norates": {"reward": "quadratic", "reference_rate": False, "output_rates": False},
+}
+
+
+def _other_jobs() -> list[Job]:
+    env = "HypersonicActuatorFault-v0"
+    jobs = [Job(name, "ppo", env, 0, 1_000_000, env_kwargs=kw) for name, kw in ABLATION.items()]
+    jobs += [
+        Job("sac_rigid_actuator_s0", "sac", env, 0, 300_000),
+        Job("td3_rigid_actuator_s0", "td3", env, 0, 300_000),
+        Job("recurrent_ppo_rigid_sensor_s0", "recurrent_ppo", "HypersonicSensorFault-v0", 0, 1_000_000),
+    ]
+    return jobs
+
+
+#: Every job, in run order.
+JOBS: list[Job] = _main_jobs() + _other_jobs()
+
+
+def _run_one(job: Job, root: Path) -> tuple[str, int, float]:
+    (root / job.name).mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    with (root / f"{job.name}.log").open("a") as log:
+        code = subprocess.call(job.command(root), stdout=log, stderr=subprocess.STDOUT)
+    return job.name, code, time.perf_counter() - started
+
+
+def run(jobs: list[Job], workers: int, root: Path = ROOT) -> None:
+    """Run the jobs not yet done, ``workers`` at a time, printing each end."""
+    todo = [j for j in jobs if not j.done(root)]
+    print(f"{len(todo)} of {len(jobs)} jobs to run, {workers} at a time", flush=True)
+    with ThreadPoolExecutor(workers) as pool:
+        for name, code, wall in pool.map(lambda j: _run_one(j, root), todo):
+            print(f"{name}: exit {code} after {wall:.0f} s", flush=True)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(prog="python -m train.campaign", description=__doc__.splitlines()[0])
+    parser.add_argument("--workers", type=int, default=2, help="runs at a time (default: %(default)s)")
+    parser.add_argument("--only", default="*", help="run only jobs whose name matches this glob (default: all)")
+    parser.add_argument("--list", action="store_true", help="list the jobs and whether each is done")
+    parser.add_argument("--root", default=str(ROOT), help="directory of the runs (default: %(default)s)")
+    a = parser.parse_args(argv)
+    if a.workers < 1:
+        parser.error(f"--workers must be >= 1, got {a.workers}")
+    root = Path(a.root)
+    jobs = [j for j in JOBS if fnmatch.fnmatch(j.name, a.only)]
+    if a.list:
+        for j in jobs:
+            print(f"{'done' if j.done(root) else 'todo'}  {j.name}: {' '.join(j.command(root)[1:])}")
+        return
+    run(jobs, a.workers, root)
+
+
+if __name__ == "__main__":
+    main()
