@@ -44,6 +44,7 @@ class Job:
     timesteps: int
     residual: bool = False
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    config: str | None = None
 
     def command(self, root: Path) -> list[str]:
         cmd = [sys.executable, "-m", "train.sb3", "--algo", self.algo, "--env", self.env, "--seed", str(self.seed)]
@@ -53,6 +54,8 @@ class Job:
             cmd.append("--residual")
         if self.env_kwargs:
             cmd += ["--env-kwargs", json.dumps(self.env_kwargs)]
+        if self.config:
+            cmd += ["--config", self.config]
         return cmd
 
     def done(self, root: Path) -> bool:
@@ -64,7 +67,7 @@ def _main_jobs() -> list[Job]:
     jobs = []
     for seed in SEEDS:
         for env, short in SHORT.items():
-            jobs.append(Job(f"ppo_residual_{short}_s{seed}", "ppo", env, seed, 1_000_000, residual=True))
+            jobs.append(Job(f"ppo_residual_{short}_s{seed}", "ppo", env, seed, 500_000, residual=True))
             jobs.append(Job(f"ppo_{short}_s{seed}", "ppo", env, seed, 1_000_000))
     return jobs
 
@@ -81,6 +84,11 @@ ABLATION = {
 def _other_jobs() -> list[Job]:
     env = "HypersonicActuatorFault-v0"
     jobs = [Job(name, "ppo", env, 0, 1_000_000, env_kwargs=kw) for name, kw in ABLATION.items()]
+    gentle = str(Path(__file__).resolve().parent / "hyperparams" / "residual_ppo_gentle.yml")
+    jobs += [
+        Job(f"ablation_residual_gentle_{SHORT[e]}_s0", "ppo", e, 0, 500_000, residual=True, config=gentle)
+        for e in ("HypersonicSensorFault-v0", "HypersonicActuatorFault-v0")
+    ]
     jobs += [
         Job("sac_rigid_actuator_s0", "sac", env, 0, 300_000),
         Job("td3_rigid_actuator_s0", "td3", env, 0, 300_000),
@@ -89,8 +97,15 @@ def _other_jobs() -> list[Job]:
     return jobs
 
 
+def _ordered() -> list[Job]:
+    """Seed 0 of the first id and the residual ablation first (they decide the residual recipe), then the rest."""
+    main, others = _main_jobs(), _other_jobs()
+    first = [j for j in others if j.name.startswith("ablation_residual_gentle")]
+    return main[:1] + first + main[1:] + [j for j in others if j not in first]
+
+
 #: Every job, in run order.
-JOBS: list[Job] = _main_jobs() + _other_jobs()
+JOBS: list[Job] = _ordered()
 
 
 def _run_one(job: Job, root: Path) -> tuple[str, int, float]:

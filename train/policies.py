@@ -271,7 +271,8 @@ def policy_spec(name: str) -> PolicySpec:
         import gymnasium as gym
 
         env = gym.make(run.env_id, **run.env_kwargs)
-        check_observation_space(run, _observation_shape(run.model_path), env)  # fail before any episode flies
+        if run.residual is None:  # a residual agent observes the env's observation plus its law's integral
+            check_observation_space(run, _observation_shape(run.model_path), env)  # fail before any episode flies
         return PolicySpec(
             name,
             f"SB3 model {run.model_path.name} ({run.source}, trained on {run.env_id})",
@@ -626,7 +627,7 @@ def policy_content_hash(name: str) -> str:
         return _digest(code.encode(), kwargs, *(p.read_bytes() for p in _project_sources(module)))
     if name.startswith("zoo/") or name.endswith(".zip"):
         model = ZOO_DIR / name.removeprefix("zoo/") / "model.zip" if name.startswith("zoo/") else Path(name)
-        extra = [model.with_name(f) for f in ("obs_normalization.json", "card.json")]
+        extra = [model.with_name(f) for f in ("obs_normalization.json", "card.json", "config.json")]
         return _digest(model.read_bytes(), kwargs, *(p.read_bytes() for p in extra if p.is_file()))
     module = name.partition(":")[0]
     return _digest(name.encode(), kwargs, *(p.read_bytes() for p in _project_sources(module)))

@@ -1,0 +1,286 @@
+"""Several training seeds of one recipe: choose the shipped one on validation, report all on the test.
+
+    python -m train.seeds ship runs/campaign/ppo_rigid_sensor_s{0,1,2} --name ppo_rigid_sensor
+    python -m train.seeds report runs/campaign/ppo_rigid_sensor_s{0,1,2} [--json out.json]
+
+Rules (written into every card):
+
+* each seed's checkpoint is its lowest validation score (:mod:`train.validation`, scenarios the
+  leaderboard never flies);
+* the shipped seed is the one whose selected checkpoint has the lowest validation score;
+* every seed's selected checkpoint is then flown on the leaderboard's default suite for its
+  vehicle (the test), and the card reports the interquartile mean across seeds with a percentile
+  bootstrap CI over seeds next to the shipped seed's score, and the same per family and per
+  design scenario as ratios to ``lqr_integral`` flown on the same jobs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.stats import trim_mean
+
+__all__ = ["evaluate_runs", "iqm", "iqm_ci", "report", "ship", "shipped_run"]
+
+#: Each id's own design-fault scenario (its gym.make default).
+DESIGN_SCENARIO = {
+    "HypersonicSensorFault-v0": "seed000_sensor_gain",
+    "HypersonicActuatorFault-v0": "seed001_actuator_gain",
+    "FlexibleHypersonicSensorFault-v0": "seed001_sensor_gain",
+    "FlexibleHypersonicActuatorFault-v0": "seed001_actuator_gain",
+}
+
+
+def iqm(values: np.ndarray) -> float:
+    """Interquartile mean (``scipy.stats.trim_mean`` cutting 25 % each side; the mean for < 4 values)."""
+    return float(trim_mean(np.asarray(values, dtype=float), 0.25))
+
+
+def iqm_ci(values: np.ndarray, level: float = 0.95, n_resamples: int = 2000, seed: int = 0) -> tuple[float, float]:
+    """Percentile bootstrap CI of the IQM over ``values`` (one per seed), fixed resampling seed."""
+    values = np.asarray(values, dtype=float)
+    if len(values) < 2:
+        return (float(values[0]), float(values[0])) if len(values) else (float("nan"), float("nan"))
+    rng = np.random.default_rng(seed)
+    stats = [iqm(rng.choice(values, size=len(values), replace=True)) for _ in range(n_resamples)]
+    alpha = (1 - level) / 2
+    return float(np.quantile(stats, alpha)), float(np.quantile(stats, 1 - alpha))
+
+
+def validation_rows(run: Path) -> list[dict[str, float]]:
+    """The run's ``validation.csv`` as floats."""
+    path = run / "validation.csv"
+    if not path.is_file():
+        raise ValueError(f"run {str(run)!r} has no validation.csv: train it with --eval-freq > 0")
+    with path.open() as handle:
+        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(handle)]
+
+
+def selection(run: Path) -> dict[str, Any]:
+    """What the run's validation chose (``best/selection.json``)."""
+    path = run / "best" / "selection.json"
+    if not path.is_file():
+        raise ValueError(f"run {str(run)!r} has no best/selection.json")
+    return json.loads(path.read_text())
+
+
+def shipped_run(runs: list[Path]) -> Path:
+    """The run whose selected checkpoint has the lowest validation score (ties: the first)."""
+    return min(runs, key=lambda r: selection(r)["score"])
+
+
+def evaluate_runs(runs: list[Path], workers: int = 1) -> dict[str, list[dict[str, Any]]]:
+    """Every run's selected checkpoint and ``lqr_integral`` on the default suite's jobs of the id."""
+    from train.evaluate import Job, evaluate
+    from train.leaderboard import SUITES, build_jobs
+
+    out: dict[str, list[dict[str, Any]]] = {}
+    first = None
+    for run in runs:
+        jobs = build_jobs(SUITES["default"], [str(run / "best" / "model.zip")])
+        first = first or jobs
+        out[str(run)] = list(evaluate(jobs, workers=workers))
+    env_id = json.loads((runs[0] / "config.json").read_text())["args"]["env"]
+    lqr_jobs = [Job("lqr_integral", env_id, j.scenario, j.seed, {"observation": "full"}) for j in first]
+    out["lqr_integral"] = list(evaluate(lqr_jobs, workers=workers))
+    return out
+
+
+def _summary(records: list[dict[str, Any]], env_id: str) -> dict[str, float]:
+    """Score per family (the leaderboard's mean of scenario means), the id's design scenario, departures."""
+    by_scenario: dict[str, list[dict[str, Any]]] = {}
+    for r in records:
+        by_scenario.setdefault(r["scenario"], []).append(r)
+    means = {s: float(np.mean([r["score"] for r in rows])) for s, rows in by_scenario.items()}
+    families = {r["scenario"]: r["family"] for r in records}
+    out = {"score": float(np.mean(list(means.values())))}
+    for family in ("nominal", "design", "held_out"):
+        chosen = [m for s, m in means.items() if families[s] == family]
+        out[family] = float(np.mean(chosen)) if chosen else float("nan")
+    out["design_scenario"] = means.get(DESIGN_SCENARIO[env_id], float("nan"))
+    out["departures"] = float(np.mean([r["departed"] for r in records]))
+    out["design_departures"] = float(
+        np.mean([r["departed"] for r in records if r["family"] in ("nominal", "design")] or [np.nan])
+    )
+    return out
+
+
+KEYS = ("nominal", "design_scenario", "design", "held_out", "score")
+
+
+def report(runs: list[Path], records: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
+    """Per-seed, IQM and shipped-seed summaries and their ratios to ``lqr_integral``."""
+    env_id = json.loads((runs[0] / "config.json").read_text())["args"]["env"]
+    lqr = _summary(records["lqr_integral"], env_id)
+    seeds = {str(r): _summary(records[str(r)], env_id) for r in runs}
+    shipped = str(shipped_run(runs))
+    out: dict[str, Any] = {"env_id": env_id, "lqr_integral": lqr, "seeds": seeds, "shipped": shipped}
+    out["validation"] = {str(r): selection(r) for r in runs}
+    for key in KEYS:
+        values = np.array([seeds[str(r)][key] for r in runs])
+        out.setdefault("iqm", {})[key] = iqm(values)
+        out.setdefault("iqm_ci", {})[key] = iqm_ci(values)
+        out.setdefault("ratio_iqm", {})[key] = iqm(values) / lqr[key]
+        out.setdefault("ratio_shipped", {})[key] = seeds[shipped][key] / lqr[key]
+    for key in ("departures", "design_departures"):
+        out[key] = {"shipped": seeds[shipped][key], "lqr_integral": lqr[key]}
+    return out
+
+
+def _curves(runs: list[Path], shipped: Path, path: Path) -> None:
+    """Validation score of every seed (thin), their mean and range (band), the shipped checkpoint (marker)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    curves = [validation_rows(r) for r in runs]
+    n = min(len(c) for c in curves)
+    steps = np.array([row["timesteps"] for row in curves[0][:n]])
+    scores = np.array([[row["score"] for row in c[:n]] for c in curves])
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for run, curve in zip(runs, curves, strict=True):
+        ax.plot([r["timesteps"] for r in curve], [r["score"] for r in curve], lw=0.8, alpha=0.6, label=run.name)
+    ax.fill_between(steps, scores.min(0), scores.max(0), alpha=0.2, color="k", label="range")
+    ax.plot(steps, scores.mean(0), color="k", lw=1.5, label="mean")
+    chosen = selection(shipped)
+    ax.plot([chosen["timesteps"]], [chosen["score"]], "r*", ms=10, label="shipped")
+    ax.set_yscale("log")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("validation score (lower is better)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.3f}"
+
+
+def ship(runs: list[Path], name: str, workers: int = 1, records: dict[str, Any] | None = None) -> Path:
+    """Copy the shipped seed's selected checkpoint into ``train/zoo/<name>``; write its card and curves."""
+    from train.policies import ZOO_DIR
+
+    shipped = shipped_run(runs)
+    config = json.loads((shipped / "config.json").read_text())
+    records = records or evaluate_runs(runs, workers)
+    summary = report(runs, records)
+    target = ZOO_DIR / name
+    if target.exists():
+        shutil.rmtree(target)
+    target.mkdir(parents=True)
+    for filename in ("model.zip", "obs_normalization.json"):
+        if (shipped / "best" / filename).is_file():
+            shutil.copy(shipped / "best" / filename, target / filename)
+    (target / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
+    _curves(runs, shipped, target / "learning_curve.png")
+    chosen = selection(shipped)
+    env_id, algo = config["args"]["env"], config["args"]["algo"]
+    residual = config.get("residual")
+    kind = f"residual {algo.upper()} on lqr_integral" if residual else algo.upper()
+    import gymnasium as gym
+
+    import hv_envs  # noqa: F401
+
+    card = {
+        "algo": algo,
+        "env_id": env_id,
+        "vehicle": gym.make(env_id).unwrapped.vehicle.name,
+        "env_kwargs": config["env_kwargs"],
+        "residual": residual,
+        "seed": config["args"]["seed"],
+        "seeds": [json.loads((r / "config.json").read_text())["args"]["seed"] for r in runs],
+        "timesteps": int(chosen["timesteps"]),
+        "run_timesteps": config.get("num_timesteps"),
+        "wall_time_s": config.get("wall_time_s"),
+        "env_steps_per_s": config.get("env_steps_per_s"),
+        "git_revision": config.get("git_revision"),
+        "selection": "each seed: lowest validation score; shipped: the seed with the lowest",
+        "description": f"{kind} on {env_id} (reward 'tracking', faults over the design bounds), validation-selected "
+        f"checkpoint at {int(chosen['timesteps'])} steps of seed {config['args']['seed']} (of seeds "
+        f"{', '.join(str(json.loads((r / 'config.json').read_text())['args']['seed']) for r in runs)})",
+        "summary": summary,
+    }
+    (target / "card.json").write_text(json.dumps(card, indent=2, sort_keys=True, default=str))
+    (target / "README.md").write_text(_card_markdown(name, card, runs))
+    return target
+
+
+def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
+    s = card["summary"]
+    lqr = s["lqr_integral"]
+    lines = [
+        f"# Zoo agent `{name}`",
+        "",
+        card["description"] + ".",
+        "",
+        f"- algorithm: {card['algo']} (stable-baselines3{' / sb3-contrib' if card['algo'] == 'recurrent_ppo' else ''})"
+        + (f", residual law bounds {card['residual']}" if card["residual"] else ""),
+        f"- env kwargs: `{json.dumps(card['env_kwargs'])}`",
+        f"- training: `python -m train.campaign` ({len(runs)} seeds); shipped seed {card['seed']}: "
+        f"{card['run_timesteps']} steps in {(card['wall_time_s'] or 0) / 60:.1f} min "
+        f"({(card['env_steps_per_s'] or 0):.0f} env-steps/s, 2 cores shared by two trainings)",
+        f"- checkpoint rule: {card['selection']}; the validation scenarios ({', '.join(sorted(k.split('/')[1] for k in s['validation'][s['shipped']] if k.startswith('score/')))}) are not flown by the leaderboard",  # noqa: E501
+        f"- git revision at training: {card['git_revision']}",
+        "- learning curves of every seed: `learning_curve.png`",
+        "",
+        "## Test: leaderboard default suite, seeds 0-2 (score: lower is better; departure = 10)",
+        "",
+        "| | nominal | design scenario | design family | held-out family | all |",
+        "|---|---|---|---|---|---|",
+        "| `lqr_integral` | " + " | ".join(_fmt(lqr[k]) for k in KEYS) + " |",
+        f"| shipped seed {card['seed']} | " + " | ".join(_fmt(s["seeds"][s["shipped"]][k]) for k in KEYS) + " |",
+        "| IQM over seeds [95 % CI] | "
+        + " | ".join(f"{_fmt(s['iqm'][k])} [{_fmt(s['iqm_ci'][k][0])}, {_fmt(s['iqm_ci'][k][1])}]" for k in KEYS)
+        + " |",
+        "| ratio to lqr_integral, shipped | " + " | ".join(f"{s['ratio_shipped'][k]:.2f}x" for k in KEYS) + " |",
+        "| ratio to lqr_integral, IQM | " + " | ".join(f"{s['ratio_iqm'][k]:.2f}x" for k in KEYS) + " |",
+        "",
+        f"Departures: shipped {s['departures']['shipped']:.0%} of test episodes "
+        f"({s['design_departures']['shipped']:.0%} on nominal and design), `lqr_integral` "
+        f"{s['departures']['lqr_integral']:.0%} ({s['design_departures']['lqr_integral']:.0%}).",
+        "",
+        "| seed run | selected at | validation score | nominal | design scenario | held-out | departures |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for run in runs:
+        v, t = s["validation"][str(run)], s["seeds"][str(run)]
+        lines.append(
+            f"| {run.name} | {int(v['timesteps'])} | {_fmt(v['score'])} | {_fmt(t['nominal'])} | "
+            f"{_fmt(t['design_scenario'])} | {_fmt(t['held_out'])} | {t['departures']:.0%} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(prog="python -m train.seeds", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("ship", help="ship the validation-chosen seed into train/zoo/<name> with its card")
+    s.add_argument("runs", nargs="+", type=Path)
+    s.add_argument("--name", required=True)
+    s.add_argument("--workers", type=int, default=1)
+    r = sub.add_parser("report", help="print the cross-seed report (JSON)")
+    r.add_argument("runs", nargs="+", type=Path)
+    r.add_argument("--json", type=Path, default=None, help="also write it here")
+    r.add_argument("--workers", type=int, default=1)
+    a = parser.parse_args(argv)
+    if a.command == "ship":
+        print(ship(a.runs, a.name, a.workers))
+        return
+    out = report(a.runs, evaluate_runs(a.runs, a.workers))
+    text = json.dumps(out, indent=2, default=str)
+    if a.json:
+        a.json.write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
