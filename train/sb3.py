@@ -55,7 +55,7 @@ class TrainArgs:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     """Extra gym.make kwargs (merged over the hyper-parameter file's env_kwargs)."""
     config: str | None = None
-    """Hyper-parameter file (rl-zoo format); default train/hyperparams/<algo>.yml (residual_<algo>.yml with residual)."""
+    """Hyper-parameter file (rl-zoo format); default train/hyperparams/<algo>.yml (residual: residual_<algo>.yml)."""
     out: str | None = None
     """Run directory; default runs/sb3/<algo>_<env>_s<seed>."""
     resume: bool = False
