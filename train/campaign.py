@@ -47,6 +47,9 @@ class Job:
     config: str | None = None
 
     def command(self, root: Path) -> list[str]:
+        if self.algo == "ars":  # timesteps counts ARS iterations
+            cmd = [sys.executable, "-m", "train.ars", "--env", self.env, "--seed", str(self.seed)]
+            return cmd + ["--iterations", str(self.timesteps), "--out", str(root / self.name), "--resume"]
         cmd = [sys.executable, "-m", "train.sb3", "--algo", self.algo, "--env", self.env, "--seed", str(self.seed)]
         cmd += ["--timesteps", str(self.timesteps), "--out", str(root / self.name), "--resume"]
         cmd += ["--eval-freq", "100000", "--no-progress-bar"]
@@ -60,16 +63,25 @@ class Job:
 
     def done(self, root: Path) -> bool:
         config = root / self.name / "config.json"
-        return config.is_file() and json.loads(config.read_text()).get("num_timesteps", 0) >= self.timesteps
+        if not config.is_file():
+            return False
+        data = json.loads(config.read_text())
+        if self.algo == "ars":
+            return data["args"]["iterations"] >= self.timesteps
+        return data.get("num_timesteps", 0) >= self.timesteps
 
 
 def _main_jobs() -> list[Job]:
     jobs = []
     for seed in SEEDS:
         for env, short in SHORT.items():
-            jobs.append(Job(f"ppo_residual_{short}_s{seed}", "ppo", env, seed, 500_000, residual=True))
+            jobs.append(Job(f"ars_residual_{short}_s{seed}", "ars", env, seed, ARS_ITERATIONS, residual=True))
             jobs.append(Job(f"ppo_{short}_s{seed}", "ppo", env, seed, 1_000_000))
     return jobs
+
+
+#: ARS iterations of a shipped residual (each 2 x 32 x 2 episodes: 154k env steps rigid, 256k flexible).
+ARS_ITERATIONS = 100
 
 
 #: Reward x observation ablation on HypersonicActuatorFault-v0 (PPO, seed 0, 1M steps); the
@@ -84,11 +96,15 @@ ABLATION = {
 def _other_jobs() -> list[Job]:
     env = "HypersonicActuatorFault-v0"
     jobs = [Job(name, "ppo", env, 0, 1_000_000, env_kwargs=kw) for name, kw in ABLATION.items()]
-    gentle = str(Path(__file__).resolve().parent / "hyperparams" / "residual_ppo_gentle.yml")
-    jobs += [
-        Job(f"ablation_residual_gentle_{SHORT[e]}_s0", "ppo", e, 0, 500_000, residual=True, config=gentle)
-        for e in ("HypersonicSensorFault-v0", "HypersonicActuatorFault-v0")
-    ]
+    # the residual PPO recipes tried before ARS (each started at lqr_integral and drifted away)
+    jobs.append(Job("ppo_residual_rigid_sensor_s0", "ppo", "HypersonicSensorFault-v0", 0, 500_000, residual=True))
+    for variant in ("gentle", "linear"):
+        config = str(Path(__file__).resolve().parent / "hyperparams" / f"residual_ppo_{variant}.yml")
+        jobs += [
+            Job(f"ablation_residual_{variant}_{SHORT[e]}_s0", "ppo", e, 0, 500_000, residual=True, config=config)
+            for e in ("HypersonicSensorFault-v0", "HypersonicActuatorFault-v0")
+        ]
+    jobs.append(Job("ablation_ppo_incremental", "ppo", env, 0, 1_000_000, env_kwargs={"action_mode": "incremental"}))
     jobs += [
         Job("sac_rigid_actuator_s0", "sac", env, 0, 300_000),
         Job("td3_rigid_actuator_s0", "td3", env, 0, 300_000),
@@ -98,10 +114,10 @@ def _other_jobs() -> list[Job]:
 
 
 def _ordered() -> list[Job]:
-    """Seed 0 of the first id and the residual ablation first (they decide the residual recipe), then the rest."""
+    """The residual ablations first (they decided the residual recipe), then the shipped seeds, then the rest."""
     main, others = _main_jobs(), _other_jobs()
-    first = [j for j in others if j.name.startswith("ablation_residual_gentle")]
-    return main[:1] + first + main[1:] + [j for j in others if j not in first]
+    first = [j for j in others if "residual" in j.name]
+    return first + main + [j for j in others if j not in first]
 
 
 #: Every job, in run order.

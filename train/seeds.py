@@ -2,6 +2,7 @@
 
     python -m train.seeds ship runs/campaign/ppo_rigid_sensor_s{0,1,2} --name ppo_rigid_sensor
     python -m train.seeds report runs/campaign/ppo_rigid_sensor_s{0,1,2} [--json out.json]
+    python -m train.seeds ablation runs/campaign/ablation_* [--out reports/rl_ablation.md]
 
 Rules (written into every card):
 
@@ -259,6 +260,46 @@ def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _cell(config: dict[str, Any]) -> tuple[str, str, str]:
+    """(reward, observation/action, algorithm) of a run, for the ablation table."""
+    kw = config["env_kwargs"]
+    rates = "rates" if kw.get("reference_rate") or kw.get("output_rates") else "no rates"
+    action = ", incremental" if kw.get("action_mode") == "incremental" else ""
+    algo = config["args"]["algo"] + (" residual" if config.get("residual") else "")
+    net = json.dumps(config["hyperparams"].get("policy_kwargs", ""))
+    return kw.get("reward", "tracking"), f"full, last input, {rates}{action}", f"{algo} {net}"
+
+
+def ablation_table(runs: list[Path], workers: int = 1) -> str:
+    """Markdown: one row per run (its selected checkpoint on the test suite) next to ``lqr_integral``."""
+    lines = [
+        "| run | env id | reward | observation / action | algorithm, policy | steps (selected at) | wall min "
+        "(env-steps/s) | validation | test nominal | test design scenario | test held-out | test departures |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    lqr_rows: dict[str, dict[str, float]] = {}
+    for run in runs:
+        config = json.loads((run / "config.json").read_text())
+        records = evaluate_runs([run], workers)
+        env_id = config["args"]["env"]
+        summary = _summary(records[str(run)], env_id)
+        lqr_rows[env_id] = _summary(records["lqr_integral"], env_id)
+        reward, obs, algo = _cell(config)
+        chosen = selection(run)
+        lines.append(
+            f"| {run.name} | {env_id} | {reward} | {obs} | {algo} | {config.get('num_timesteps')} "
+            f"({int(chosen['timesteps'])}) | {(config.get('wall_time_s') or 0) / 60:.1f} "
+            f"({(config.get('env_steps_per_s') or 0):.0f}) | {_fmt(chosen['score'])} | {_fmt(summary['nominal'])} | "
+            f"{_fmt(summary['design_scenario'])} | {_fmt(summary['held_out'])} | {summary['departures']:.0%} |"
+        )
+    for env_id, lqr in lqr_rows.items():
+        lines.append(
+            f"| `lqr_integral` | {env_id} | – | full | – | – | – | – | {_fmt(lqr['nominal'])} | "
+            f"{_fmt(lqr['design_scenario'])} | {_fmt(lqr['held_out'])} | {lqr['departures']:.0%} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(prog="python -m train.seeds", description=__doc__.splitlines()[0])
@@ -271,7 +312,17 @@ def main(argv: list[str] | None = None) -> None:
     r.add_argument("runs", nargs="+", type=Path)
     r.add_argument("--json", type=Path, default=None, help="also write it here")
     r.add_argument("--workers", type=int, default=1)
+    b = sub.add_parser("ablation", help="one markdown row per run: its selected checkpoint on the test suite")
+    b.add_argument("runs", nargs="+", type=Path)
+    b.add_argument("--out", type=Path, default=None, help="also write the table here")
+    b.add_argument("--workers", type=int, default=1)
     a = parser.parse_args(argv)
+    if a.command == "ablation":
+        table = ablation_table(a.runs, a.workers)
+        if a.out:
+            a.out.write_text(table)
+        print(table)
+        return
     if a.command == "ship":
         print(ship(a.runs, a.name, a.workers))
         return

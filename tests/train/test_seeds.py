@@ -33,6 +33,6 @@ def test_campaign_trains_three_seeds_of_each_shipped_recipe_on_every_id():
     names = {j.name for j in JOBS}
     assert len(names) == len(JOBS)
     for short in SHORT.values():
-        for kind in ("ppo", "ppo_residual"):
+        for kind in ("ppo", "ars_residual"):
             assert {f"{kind}_{short}_s{s}" for s in SEEDS} <= names
     assert all(j.residual == ("residual" in j.name) for j in JOBS)

@@ -1,0 +1,277 @@
+"""Augmented Random Search for a linear residual on ``lqr_integral``, every candidate a row of one batch.
+
+    python -m train.ars --env HypersonicActuatorFault-v0 [--iterations 100] [--seed 0] [--out DIR] [--resume]
+
+ARS (Mania, Guy and Recht 2018, "Simple random search provides a competitive approach to
+reinforcement learning", V1-t) perturbs the weights ``M`` of a linear policy along ``K`` random
+directions, flies ``M + sigma d_k`` and ``M - sigma d_k``, and steps along the differences of the
+returns of the best ``b`` directions, scaled by their standard deviation. Here the policy is the
+residual of :class:`train.residual.ResidualLaw` (``a = clip(M [z; 1], -1, 1)`` with ``z`` the
+agent's observation normalized by statistics of the base law's own flights, fixed at the first
+iteration), so ``M = 0`` is exactly ``lqr_integral`` and every candidate stays near a stabilizing
+law. Two choices make it cheap and its gradient sharp on this benchmark:
+
+* every candidate of an iteration is a row of one :class:`~hv_envs.envs.vector.HypersonicVectorEnv`
+  (``2 K E`` rows, ``E`` episodes per direction), stepped together;
+* the ``+`` and ``-`` rows of a direction fly the same training episode (same seed: the same fault
+  set, fault draws and command from :class:`train.training_env.TrainingSampler`): common random
+  numbers, so a return difference measures the direction, not the draw.
+
+Checkpoints are chosen on the validation set (:mod:`train.validation`), like every agent of the
+campaign; the run directory holds ``policy.npz`` (last), ``best/policy.npz`` (lowest validation
+score), ``validation.csv``, ``progress.csv`` and ``config.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import hv_envs
+from train.evaluate import git_revision
+from train.residual import ResidualAgent, ResidualLaw
+from train.training_env import TrainingSampler
+from train.validation import VALIDATION_SEEDS, target_of, validation_score
+
+__all__ = ["ARSArgs", "LinearResidual", "load_policy", "train"]
+
+
+@dataclass
+class ARSArgs:
+    """Arguments of one ARS run (defaults: the campaign's recipe)."""
+
+    env: str = "HypersonicActuatorFault-v0"
+    iterations: int = 100
+    directions: int = 32
+    top: int = 16
+    episodes: int = 2
+    """Training episodes per direction (each flown by its + and - rows)."""
+    step_size: float = 0.005
+    noise: float = 0.005
+    """Perturbation scale of the weights (normalized features): about 0.02 of residual action, 6 ft of target shift."""
+    ref_bound: float = 0.3
+    input_bound: float = 0.2
+    seed: int = 0
+    validate_every: int = 5
+    out: str | None = None
+    resume: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("iterations", "directions", "top", "episodes", "validate_every"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        if self.top > self.directions:
+            raise ValueError(f"top={self.top} must be <= directions={self.directions}")
+        for name in ("step_size", "noise"):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {getattr(self, name)!r}")
+        if self.env not in hv_envs.ENV_IDS:
+            raise ValueError(f"env={self.env!r} is not a hv_envs id; allowed: {sorted(hv_envs.ENV_IDS)}")
+
+
+class LinearResidual:
+    """``a = clip(M [(o - mean) / std; 1], -1, 1)``: SB3's ``predict`` on the agent's observation."""
+
+    def __init__(self, weights: np.ndarray, mean: np.ndarray, std: np.ndarray) -> None:
+        self.weights, self.mean, self.std = (np.asarray(v, dtype=float) for v in (weights, mean, std))
+
+    def features(self, obs: np.ndarray) -> np.ndarray:
+        z = (np.asarray(obs, dtype=float) - self.mean) / self.std
+        return np.concatenate([z, np.ones((z.shape[0], 1))], axis=1)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.clip(self.features(obs) @ self.weights.T, -1.0, 1.0), None
+
+
+def _env_kwargs(env_id: str) -> dict[str, Any]:
+    from train.sb3 import default_env_kwargs
+
+    return default_env_kwargs(env_id)
+
+
+def _episode_s(env_id: str) -> float:
+    return 100.0 if env_id.startswith("Flexible") else 60.0
+
+
+def _fly(venv: Any, law: ResidualLaw, policies: list[LinearResidual], seeds: list[int]) -> tuple[np.ndarray, int]:
+    """One episode per row, row ``i`` with policy ``policies[i]`` and seed ``seeds[i]``; (returns, env steps)."""
+    n = len(seeds)
+    obs, _ = venv.reset(seed=seeds)
+    law.reset(n)
+    weights = np.stack([p.weights for p in policies])  # (N, act, feat)
+    mean, std = policies[0].mean, policies[0].std
+    running, returns, steps = np.ones(n, dtype=bool), np.zeros(n), 0
+    while running.any():
+        agent_obs = law.observe(obs)
+        z = np.concatenate([(agent_obs - mean) / std, np.ones((n, 1))], axis=1)
+        residual = np.clip(np.einsum("naf,nf->na", weights, z), -1.0, 1.0)
+        obs, reward, terminated, truncated, _ = venv.step(law.act(obs, residual))
+        returns += np.where(running, reward, 0.0)
+        steps += int(running.sum())
+        running &= ~(terminated | truncated)
+    return returns, steps
+
+
+def _statistics(venv: Any, law: ResidualLaw, seeds: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and standard deviation of the agent's observation over the base law's training flights."""
+    obs, _ = venv.reset(seed=seeds)
+    n = len(seeds)
+    law.reset(n)
+    running, total, total_sq, count = np.ones(n, dtype=bool), 0.0, 0.0, 0
+    while running.any():
+        agent_obs = law.observe(obs).astype(float)
+        total = total + agent_obs[running].sum(0)
+        total_sq = total_sq + (agent_obs[running] ** 2).sum(0)
+        count += int(running.sum())
+        obs, _, terminated, truncated, _ = venv.step(law.act(obs, np.zeros((n, law.n_act))))
+        running &= ~(terminated | truncated)
+    mean = total / count
+    std = np.sqrt(np.maximum(total_sq / count - mean**2, 0.0))
+    return mean, np.maximum(std, 1e-3)
+
+
+def save_policy(path: Path, policy: LinearResidual, bounds: dict[str, float]) -> None:
+    """``policy.npz``: weights, normalization and the law's bounds."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(path, weights=policy.weights, mean=policy.mean, std=policy.std, **bounds)
+
+
+def load_policy(path: Path, env: gym.Env) -> ResidualAgent:
+    """A saved ``policy.npz`` on ``env`` as a leaderboard policy (SB3's ``predict``)."""
+    data = np.load(Path(path))
+    law = ResidualLaw(env, ref_bound=float(data["ref_bound"]), input_bound=float(data["input_bound"]))
+    policy = LinearResidual(data["weights"], data["mean"], data["std"])
+    return ResidualAgent(policy, law, lambda o: o)
+
+
+def train(args: ARSArgs) -> Path:
+    """Run ARS; return the run directory."""
+    out = Path(args.out or Path("runs") / "ars" / f"ars_residual_{args.env}_s{args.seed}")
+    out.mkdir(parents=True, exist_ok=True)
+    env_kwargs = _env_kwargs(args.env)
+    bounds = {"ref_bound": args.ref_bound, "input_bound": args.input_bound}
+    law = ResidualLaw(gym.make(args.env, **env_kwargs), **bounds)
+    sampler = TrainingSampler(target_of(args.env), _episode_s(args.env))
+    n_rows = 2 * args.directions * args.episodes
+    venv = gym.make_vec(
+        args.env, num_envs=n_rows, vectorization_mode="vector_entry_point", episode_sampler=sampler, **env_kwargs
+    )
+    state_path = out / "state.npz"
+    config = {
+        "args": {**asdict(args), "algo": "ars"},
+        "env_kwargs": env_kwargs,
+        "residual": bounds,
+        "package_version": hv_envs.__version__,
+        "git_revision": git_revision(),
+    }
+    wall, steps, start = 0.0, 0, 0
+    if args.resume and state_path.is_file():
+        state = np.load(state_path)
+        policy = LinearResidual(state["weights"], state["mean"], state["std"])
+        start, steps, wall = int(state["iteration"]), int(state["steps"]), float(state["wall"])
+    else:
+        mean, std = _statistics(
+            venv, law, [int(s) for s in np.random.default_rng([args.seed, 0]).integers(2**31, size=n_rows)]
+        )
+        policy = LinearResidual(np.zeros((law.n_act, law.n_obs + 1)), mean, std)
+        for name in ("validation.csv", "progress.csv"):
+            (out / name).unlink(missing_ok=True)
+    validation = _Validator(args.env, env_kwargs, law, out, bounds)
+    started = time.perf_counter()
+    if start == 0:
+        validation(policy, 0, steps)
+    for iteration in range(start, args.iterations):
+        rng = np.random.default_rng([args.seed, iteration + 1])
+        deltas = rng.standard_normal((args.directions, *policy.weights.shape))
+        episode_seeds = rng.integers(2**31, size=(args.directions, args.episodes))
+        candidates, seeds = [], []
+        for k in range(args.directions):
+            for sign in (1.0, -1.0):
+                for e in range(args.episodes):
+                    candidates.append(
+                        LinearResidual(policy.weights + sign * args.noise * deltas[k], policy.mean, policy.std)
+                    )
+                    seeds.append(int(episode_seeds[k, e]))
+        returns, flown = _fly(venv, law, candidates, seeds)
+        steps += flown
+        r = returns.reshape(args.directions, 2, args.episodes).mean(axis=2)  # (K, +/-)
+        best = np.argsort(-r.max(axis=1))[: args.top]
+        sigma_r = float(np.std(r[best])) or 1.0
+        step = (r[best, 0] - r[best, 1])[:, None, None] * deltas[best]
+        policy = LinearResidual(
+            policy.weights + args.step_size / (args.top * sigma_r) * step.sum(0), policy.mean, policy.std
+        )
+        elapsed = wall + time.perf_counter() - started
+        _append(out / "progress.csv", {"iteration": iteration + 1, "timesteps": steps, "mean_return": float(r.mean()),
+                                       "best_return": float(r.max()), "wall_s": elapsed})  # fmt: skip
+        if (iteration + 1) % args.validate_every == 0 or iteration + 1 == args.iterations:
+            validation(policy, iteration + 1, steps)
+        save_policy(out / "policy.npz", policy, bounds)
+        np.savez(state_path, weights=policy.weights, mean=policy.mean, std=policy.std, iteration=iteration + 1,
+                 steps=steps, wall=elapsed)  # fmt: skip
+    venv.close()
+    wall += time.perf_counter() - started
+    config.update({"num_timesteps": steps, "wall_time_s": wall, "env_steps_per_s": steps / wall if wall else None})
+    (out / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
+    if (out / "best").is_dir():
+        (out / "best" / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
+    return out
+
+
+def _append(path: Path, row: dict[str, Any]) -> None:
+    new = not path.is_file()
+    with path.open("a", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(row))
+        if new:
+            writer.writeheader()
+        writer.writerow(row)
+
+
+class _Validator:
+    """The campaign's validation rule for an ARS policy (the CSV and ``best/`` of ``ValidationCallback``)."""
+
+    def __init__(self, env_id: str, env_kwargs: dict[str, Any], law: ResidualLaw, out: Path, bounds: dict) -> None:
+        self.env_id, self.env_kwargs, self.out, self.bounds = env_id, env_kwargs, out, bounds
+        self.law = ResidualLaw(gym.make(env_id, **env_kwargs), **bounds)
+        rows = list(csv.DictReader((out / "validation.csv").open())) if (out / "validation.csv").is_file() else []
+        self.best = min((float(r["score"]) for r in rows), default=float("inf"))
+
+    def __call__(self, policy: LinearResidual, iteration: int, steps: int) -> None:
+        agent = ResidualAgent(policy, self.law, lambda o: o)
+        result = validation_score(self.env_id, self.env_kwargs, lambda o, s: agent.predict(o, episode_start=s)[0])
+        row = {"timesteps": steps, **result, "iteration": iteration}
+        _append(self.out / "validation.csv", row)
+        if result["score"] < self.best:
+            self.best = result["score"]
+            save_policy(self.out / "best" / "policy.npz", policy, self.bounds)
+            selection = {"rule": "lowest validation score", **row, "seeds": list(VALIDATION_SEEDS)}
+            (self.out / "best" / "selection.json").write_text(json.dumps(selection, indent=2))
+        print(f"iteration {iteration}: {steps} steps, validation {result['score']:.4f}", flush=True)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command-line entry point."""
+    defaults = ARSArgs()
+    parser = argparse.ArgumentParser(prog="python -m train.ars", description=__doc__.splitlines()[0])
+    parser.add_argument("--env", default=defaults.env, choices=sorted(hv_envs.ENV_IDS), metavar="ID")
+    for name in ("iterations", "directions", "top", "episodes", "seed", "validate_every"):
+        parser.add_argument(f"--{name.replace('_', '-')}", type=int, default=getattr(defaults, name))
+    for name in ("step_size", "noise", "ref_bound", "input_bound"):
+        parser.add_argument(f"--{name.replace('_', '-')}", type=float, default=getattr(defaults, name))
+    parser.add_argument("--out", default=None, help="run directory (default: runs/ars/ars_residual_<env>_s<seed>)")
+    parser.add_argument("--resume", action="store_true", help="continue from the run directory's state.npz")
+    a = vars(parser.parse_args(argv))
+    print(f"saved to {train(ARSArgs(**a))}")
+
+
+if __name__ == "__main__":
+    main()
