@@ -5,7 +5,8 @@ A policy is named by one string:
 * a built-in name (``"observer_ftc"``, ``"lqr_integral"``, ...; :data:`BUILTIN`),
 * ``"zoo/<dir>"`` for a trained agent in ``train/zoo/<dir>/`` (model.zip + card.json),
 * ``"module:callable"`` for a user factory ``callable(env) -> policy with predict``,
-* a path ending in ``.zip`` for any stable-baselines3 model (algorithm read from the file).
+* a path ending in ``.zip`` for any stable-baselines3 model (algorithm read from the file);
+* a path ending in ``.npz`` for an ARS residual policy of ``python -m train.ars`` (``config.json`` beside it).
 
 Each spec says which env kwargs the policy needs (for instance ``observation="full"``) and
 which vehicles it supports, so the suite builds the right env for it, and which information
@@ -252,7 +253,7 @@ def zoo_specs() -> dict[str, PolicySpec]:
 
 
 def policy_spec(name: str) -> PolicySpec:
-    """The spec of a policy name (built-in, zoo, module:callable or .zip path).
+    """The spec of a policy name (built-in, zoo, module:callable, .zip or .npz path).
 
     Raises
     ------
@@ -264,6 +265,19 @@ def policy_spec(name: str) -> PolicySpec:
     zoo = zoo_specs()
     if name in zoo:
         return zoo[name]
+    if name.endswith(".npz"):
+        path = Path(name)
+        if not path.is_file() or not path.with_name("config.json").is_file():
+            raise ValueError(f"policy {name!r}: no such ARS policy file with a config.json beside it")
+        config = json.loads(path.with_name("config.json").read_text())
+        import gymnasium as gym
+
+        env_id = config["args"]["env"]
+        vehicle = gym.make(env_id).unwrapped.vehicle.name
+        return PolicySpec(
+            name, f"ARS linear residual on lqr_integral ({env_id})", dict(config["env_kwargs"]), (vehicle,),
+            kind="rl", env_ids=(env_id,),
+        )  # fmt: skip
     if name.endswith(".zip"):
         run = read_agent_run(Path(name))
         if run.env_id is None:
@@ -295,7 +309,9 @@ def policy_spec(name: str) -> PolicySpec:
             kind="user",
         )
     allowed = sorted(BUILTIN) + sorted(zoo)
-    raise ValueError(f"policy {name!r} is unknown; built-in and zoo policies: {allowed}, or module:callable, or a .zip")
+    raise ValueError(
+        f"policy {name!r} is unknown; built-in and zoo policies: {allowed}, or module:callable, or a .zip or .npz path"
+    )
 
 
 @dataclass(frozen=True)
@@ -615,7 +631,8 @@ def policy_content_hash(name: str) -> str:
 
     * built-in: the factory's source (with its design parameters) and every project source
       file the policy's modules import (``baselines/...``), the spec's env kwargs;
-    * zoo agent or ``.zip``: the bytes of the model file, its observation statistics and card;
+    * zoo agent, ``.zip`` or ``.npz``: the bytes of the model file, its observation statistics, card
+      and config, and for a residual agent the sources of its base law;
     * ``module:callable``: the module's source and the project modules it imports.
     """
     spec = policy_spec(name)
@@ -625,22 +642,43 @@ def policy_content_hash(name: str) -> str:
         helper, module = _BUILTIN_CODE.get(name, (factory, factory.__module__))
         code = inspect.getsource(factory) + inspect.getsource(helper)
         return _digest(code.encode(), kwargs, *(p.read_bytes() for p in _project_sources(module)))
-    if name.startswith("zoo/") or name.endswith(".zip"):
-        model = ZOO_DIR / name.removeprefix("zoo/") / "model.zip" if name.startswith("zoo/") else Path(name)
+    if name.startswith("zoo/") or name.endswith((".zip", ".npz")):
+        model = _model_file(name)
         extra = [model.with_name(f) for f in ("obs_normalization.json", "card.json", "config.json")]
-        return _digest(model.read_bytes(), kwargs, *(p.read_bytes() for p in extra if p.is_file()))
+        # a residual agent flies its base law's code too
+        code = _project_sources("train.residual") if _is_residual(model) else []
+        return _digest(
+            model.read_bytes(), kwargs, *(p.read_bytes() for p in extra if p.is_file()), *(p.read_bytes() for p in code)
+        )
     module = name.partition(":")[0]
     return _digest(name.encode(), kwargs, *(p.read_bytes() for p in _project_sources(module)))
+
+
+def _model_file(name: str) -> Path:
+    """The file of a zoo agent (``model.zip``, or ``policy.npz`` for an ARS residual) or of a path policy."""
+    if not name.startswith("zoo/"):
+        return Path(name)
+    directory = ZOO_DIR / name.removeprefix("zoo/")
+    return directory / "policy.npz" if (directory / "policy.npz").is_file() else directory / "model.zip"
+
+
+def _is_residual(model: Path) -> bool:
+    config = model.with_name("config.json")
+    return model.suffix == ".npz" or (config.is_file() and bool(json.loads(config.read_text()).get("residual")))
 
 
 def build_policy(name: str, env: Any) -> Any:
     """Build the named policy for ``env`` (designs are computed from the env's own model)."""
     if name in _FACTORIES:
         return _FACTORIES[name](env)
-    if name.startswith("zoo/"):
-        directory = ZOO_DIR / name.removeprefix("zoo/")
-        card = json.loads((directory / "card.json").read_text())
-        return ZooAgent(directory / "model.zip", card["algo"], env)
+    if name.startswith("zoo/") or name.endswith(".npz"):
+        model = _model_file(name)
+        if model.suffix == ".npz":
+            from train.ars import load_policy
+
+            return load_policy(model, env)
+        card = json.loads(model.with_name("card.json").read_text())
+        return ZooAgent(model, card["algo"], env)
     if name.endswith(".zip"):
         return ZooAgent(Path(name), env=env)
     policy_spec(name)  # validates

@@ -1,0 +1,81 @@
+"""ARS on the batched env: common random numbers, a zero start that is lqr_integral, resume, the policy file."""
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import hv_envs  # noqa: F401
+from baselines.lqr import LQRIntegralPolicy
+from train.ars import ARSArgs, LinearResidual, _fly, load_policy, train
+from train.policies import build_policy, policy_content_hash, policy_spec
+from train.residual import ResidualLaw
+from train.training_env import TrainingSampler
+
+ID = "HypersonicActuatorFault-v0"
+KWARGS = {"observation": "full", "include_last_action": True, "reference_rate": True, "output_rates": True}
+
+
+def test_rows_with_one_seed_fly_one_episode_and_rows_with_others_do_not():
+    law = ResidualLaw(gym.make(ID, **KWARGS), ref_bound=0.3)
+    venv = gym.make_vec(
+        ID, num_envs=4, vectorization_mode="vector_entry_point", episode_sampler=TrainingSampler("actuator", 2.0),
+        **KWARGS,
+    )  # fmt: skip
+    zero = LinearResidual(np.zeros((4, law.n_obs + 1)), np.zeros(law.n_obs), np.ones(law.n_obs))
+    returns, steps = _fly(venv, law, [zero] * 4, [7, 7, 8, 9])
+    assert returns[0] == returns[1] and len(set(returns[1:])) == 3  # common random numbers
+    assert steps == 4 * 40
+
+
+def _small(tmp_path, **kw):
+    return ARSArgs(env=ID, iterations=kw.pop("iterations", 2), directions=2, top=1, episodes=1,
+                   validate_every=1, out=str(tmp_path / "ars"), **kw)  # fmt: skip
+
+
+def test_training_validates_selects_and_resumes_to_the_same_weights(tmp_path, monkeypatch):
+    import train.ars as ars
+
+    monkeypatch.setattr(ars, "_episode_s", lambda env_id: 2.0)
+    out = train(_small(tmp_path, iterations=1))
+    out = train(_small(tmp_path, iterations=2, resume=True))
+    resumed = np.load(out / "policy.npz")["weights"]
+    straight = train(ARSArgs(**{**_small(tmp_path, iterations=2).__dict__, "out": str(tmp_path / "straight")}))
+    np.testing.assert_array_equal(resumed, np.load(straight / "policy.npz")["weights"])
+    rows = (out / "validation.csv").read_text().splitlines()
+    assert (
+        len(rows) == 4
+        and json.loads((out / "best" / "selection.json").read_text())["rule"] == "lowest validation score"
+    )
+    config = json.loads((out / "config.json").read_text())
+    assert config["num_timesteps"] > 0 and config["residual"] == {"ref_bound": 0.3, "input_bound": 0.2}
+
+
+def test_a_zero_policy_file_flies_as_lqr_integral_through_the_leaderboard_loader(tmp_path, monkeypatch):
+    import train.ars as ars
+
+    monkeypatch.setattr(ars, "_episode_s", lambda env_id: 2.0)
+    out = train(_small(tmp_path, iterations=1))
+    data = dict(np.load(out / "policy.npz"))
+    data["weights"] = np.zeros_like(data["weights"])
+    np.savez(out / "zero.npz", **data)
+    name = str(out / "zero.npz")
+    assert policy_spec(name).env_ids == (ID,) and policy_content_hash(name)
+    env = gym.make(ID, **KWARGS)
+    agent, lqr = build_policy(name, env), LQRIntegralPolicy(env)
+    obs, _ = env.reset(seed=0)
+    for step in range(100):
+        start = np.array([step == 0])
+        a = agent.predict(obs, episode_start=start)[0]
+        np.testing.assert_allclose(a, lqr.predict(obs, episode_start=start)[0], atol=1e-6)
+        obs, *_ = env.step(a)
+    assert isinstance(load_policy(out / "zero.npz", env).law, ResidualLaw)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"), [({"top": 9}, "top=9 must be <= directions=8"), ({"noise": 0.0}, "noise must be")]
+)
+def test_bad_arguments_raise(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ARSArgs(**{"directions": 8, "top": 4, **kwargs})
