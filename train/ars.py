@@ -57,7 +57,8 @@ class ARSArgs:
     step_size: float = 0.005
     noise: float = 0.005
     """Perturbation scale of the weights (normalized features): about 0.02 of residual action, 6 ft of target shift."""
-    ref_bound: float = 0.3
+    ref_bound: float = 1.0
+    """Authority on the integrator's input (scaled units; 0.3 in the ablation: far less gain, see the campaign)."""
     input_bound: float = 0.2
     seed: int = 0
     validate_every: int = 5

@@ -45,11 +45,13 @@ class Job:
     residual: bool = False
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     config: str | None = None
+    extra: tuple[str, ...] = ()
+    """Further command-line arguments (ARS's hyper-parameters)."""
 
     def command(self, root: Path) -> list[str]:
         if self.algo == "ars":  # timesteps counts ARS iterations
             cmd = [sys.executable, "-m", "train.ars", "--env", self.env, "--seed", str(self.seed)]
-            return cmd + ["--iterations", str(self.timesteps), "--out", str(root / self.name), "--resume"]
+            return cmd + ["--iterations", str(self.timesteps), "--out", str(root / self.name), "--resume", *self.extra]
         cmd = [sys.executable, "-m", "train.sb3", "--algo", self.algo, "--env", self.env, "--seed", str(self.seed)]
         cmd += ["--timesteps", str(self.timesteps), "--out", str(root / self.name), "--resume"]
         cmd += ["--eval-freq", "100000", "--no-progress-bar"]
@@ -81,7 +83,7 @@ def _main_jobs() -> list[Job]:
 
 
 #: ARS iterations of a shipped residual (each 2 x 32 x 2 episodes: 154k env steps rigid, 256k flexible).
-ARS_ITERATIONS = 100
+ARS_ITERATIONS = 150
 
 
 #: Reward x observation ablation on HypersonicActuatorFault-v0 (PPO, seed 0, 1M steps); the
@@ -90,6 +92,14 @@ ABLATION = {
     "ablation_ppo_quadratic_rates": {"reward": "quadratic"},
     "ablation_ppo_tracking_norates": {"reference_rate": False, "output_rates": False},
     "ablation_ppo_quadratic_norates": {"reward": "quadratic", "reference_rate": False, "output_rates": False},
+}
+
+
+#: ARS recipe ablation (seed 0, 100 iterations) on HypersonicActuatorFault-v0: less noise in each step's
+#: estimate, and the authority the shipped recipe took from it (ref_bound 1.0 against 0.3)
+ARS_ABLATION = {
+    "ablation_ars_64x4": ("--directions", "64", "--top", "16", "--episodes", "4", "--ref-bound", "0.3"),
+    "ablation_ars_ref1": ("--ref-bound", "1.0"),
 }
 
 
@@ -104,6 +114,13 @@ def _other_jobs() -> list[Job]:
             Job(f"ablation_residual_{variant}_{SHORT[e]}_s0", "ppo", e, 0, 500_000, residual=True, config=config)
             for e in ("HypersonicSensorFault-v0", "HypersonicActuatorFault-v0")
         ]
+    for name, extra in ARS_ABLATION.items():
+        jobs.append(Job(name, "ars", env, 0, 100, residual=True, extra=extra))
+    # the first ARS recipe (ref_bound 0.3) on every id
+    for e, short in SHORT.items():
+        jobs.append(
+            Job(f"ablation_ars_ref03_{short}_s0", "ars", e, 0, 100, residual=True, extra=("--ref-bound", "0.3"))
+        )
     jobs.append(Job("ablation_ppo_incremental", "ppo", env, 0, 1_000_000, env_kwargs={"action_mode": "incremental"}))
     jobs += [
         Job("sac_rigid_actuator_s0", "sac", env, 0, 300_000),
@@ -116,7 +133,7 @@ def _other_jobs() -> list[Job]:
 def _ordered() -> list[Job]:
     """The residual ablations first (they decided the residual recipe), then the shipped seeds, then the rest."""
     main, others = _main_jobs(), _other_jobs()
-    first = [j for j in others if "residual" in j.name]
+    first = [j for j in others if j.name.startswith(("ablation_residual", "ppo_residual", "ablation_ars"))]
     return first + main + [j for j in others if j not in first]
 
 
