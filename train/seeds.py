@@ -76,15 +76,27 @@ def shipped_run(runs: list[Path]) -> Path:
     return min(runs, key=lambda r: selection(r)["score"])
 
 
-def evaluate_runs(runs: list[Path], workers: int = 1) -> dict[str, list[dict[str, Any]]]:
-    """Every run's selected checkpoint and ``lqr_integral`` on the default suite's jobs of the id."""
+def selected_policy(run: Path) -> str:
+    """The leaderboard name of a run's selected checkpoint (an SB3 zip or an ARS ``policy.npz``)."""
+    best = run / "best"
+    return str(best / "policy.npz") if (best / "policy.npz").is_file() else str(best / "model.zip")
+
+
+def evaluate_runs(
+    runs: list[Path], workers: int = 1, scenarios: tuple[str, ...] | None = None
+) -> dict[str, list[dict[str, Any]]]:
+    """Every run's selected checkpoint and ``lqr_integral`` on the default suite's jobs of the id.
+
+    ``scenarios``: only these scenarios of the suite (the ablation table flies nominal and the design one).
+    """
     from train.evaluate import Job, evaluate
     from train.leaderboard import SUITES, build_jobs
 
     out: dict[str, list[dict[str, Any]]] = {}
     first = None
     for run in runs:
-        jobs = build_jobs(SUITES["default"], [str(run / "best" / "model.zip")])
+        jobs = build_jobs(SUITES["default"], [selected_policy(run)])
+        jobs = [j for j in jobs if scenarios is None or j.scenario in scenarios]
         first = first or jobs
         out[str(run)] = list(evaluate(jobs, workers=workers))
     env_id = json.loads((runs[0] / "config.json").read_text())["args"]["env"]
@@ -177,7 +189,7 @@ def ship(runs: list[Path], name: str, workers: int = 1, records: dict[str, Any] 
     if target.exists():
         shutil.rmtree(target)
     target.mkdir(parents=True)
-    for filename in ("model.zip", "obs_normalization.json"):
+    for filename in ("model.zip", "policy.npz", "obs_normalization.json"):
         if (shipped / "best" / filename).is_file():
             shutil.copy(shipped / "best" / filename, target / filename)
     (target / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
@@ -266,22 +278,29 @@ def _cell(config: dict[str, Any]) -> tuple[str, str, str]:
     rates = "rates" if kw.get("reference_rate") or kw.get("output_rates") else "no rates"
     action = ", incremental" if kw.get("action_mode") == "incremental" else ""
     algo = config["args"]["algo"] + (" residual" if config.get("residual") else "")
-    net = json.dumps(config["hyperparams"].get("policy_kwargs", ""))
-    return kw.get("reward", "tracking"), f"full, last input, {rates}{action}", f"{algo} {net}"
+    if config["args"]["algo"] == "ars":
+        a = config["args"]
+        detail = f"linear, {a['directions']} dirs x {a['episodes']} eps, bounds {config['residual']}"
+    else:
+        detail = str(config.get("hyperparams", {}).get("policy_kwargs", ""))
+    return kw.get("reward", "tracking"), f"full, last input, {rates}{action}", f"{algo}: {detail}"
 
 
 def ablation_table(runs: list[Path], workers: int = 1) -> str:
-    """Markdown: one row per run (its selected checkpoint on the test suite) next to ``lqr_integral``."""
+    """Markdown: one row per run (its selected checkpoint on nominal and the id's design scenario, seeds 0-2).
+
+    ``lqr_integral`` flies the same jobs (one row per id).
+    """
     lines = [
         "| run | env id | reward | observation / action | algorithm, policy | steps (selected at) | wall min "
-        "(env-steps/s) | validation | test nominal | test design scenario | test held-out | test departures |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "(env-steps/s) | validation | test nominal | test design scenario | test departures |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     lqr_rows: dict[str, dict[str, float]] = {}
     for run in runs:
         config = json.loads((run / "config.json").read_text())
-        records = evaluate_runs([run], workers)
         env_id = config["args"]["env"]
+        records = evaluate_runs([run], workers, ("nominal", DESIGN_SCENARIO[env_id]))
         summary = _summary(records[str(run)], env_id)
         lqr_rows[env_id] = _summary(records["lqr_integral"], env_id)
         reward, obs, algo = _cell(config)
@@ -290,12 +309,12 @@ def ablation_table(runs: list[Path], workers: int = 1) -> str:
             f"| {run.name} | {env_id} | {reward} | {obs} | {algo} | {config.get('num_timesteps')} "
             f"({int(chosen['timesteps'])}) | {(config.get('wall_time_s') or 0) / 60:.1f} "
             f"({(config.get('env_steps_per_s') or 0):.0f}) | {_fmt(chosen['score'])} | {_fmt(summary['nominal'])} | "
-            f"{_fmt(summary['design_scenario'])} | {_fmt(summary['held_out'])} | {summary['departures']:.0%} |"
+            f"{_fmt(summary['design_scenario'])} | {summary['departures']:.0%} |"
         )
     for env_id, lqr in lqr_rows.items():
         lines.append(
             f"| `lqr_integral` | {env_id} | – | full | – | – | – | – | {_fmt(lqr['nominal'])} | "
-            f"{_fmt(lqr['design_scenario'])} | {_fmt(lqr['held_out'])} | {lqr['departures']:.0%} |"
+            f"{_fmt(lqr['design_scenario'])} | {lqr['departures']:.0%} |"
         )
     return "\n".join(lines) + "\n"
 

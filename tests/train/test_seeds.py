@@ -35,4 +35,34 @@ def test_campaign_trains_three_seeds_of_each_shipped_recipe_on_every_id():
     for short in SHORT.values():
         for kind in ("ppo", "ars_residual"):
             assert {f"{kind}_{short}_s{s}" for s in SEEDS} <= names
-    assert all(j.residual == ("residual" in j.name) for j in JOBS)
+    assert all(j.residual == ("residual" in j.name or j.algo == "ars") for j in JOBS)
+
+
+def _fake_run(tmp_path, seed, score):
+    run = tmp_path / f"ppo_s{seed}"
+    (run / "best").mkdir(parents=True)
+    (run / "best" / "selection.json").write_text(json.dumps({"score": score, "timesteps": 100 * seed}))
+    config = {"args": {"env": "HypersonicActuatorFault-v0", "algo": "ppo", "seed": seed}, "env_kwargs": {}}
+    (run / "config.json").write_text(json.dumps(config))
+    return run
+
+
+def _records(scale):
+    rows = []
+    for scenario, family in (("nominal", "nominal"), ("seed001_actuator_gain", "design"), ("x", "held_out")):
+        for seed in range(3):
+            rows.append({"scenario": scenario, "family": family, "score": scale * (1 + seed), "departed": False})
+    return rows
+
+
+def test_report_compares_every_seed_and_their_iqm_with_lqr_integral_on_the_same_jobs(tmp_path):
+    from train.seeds import report
+
+    runs = [_fake_run(tmp_path, s, v) for s, v in ((0, 0.5), (1, 0.2), (2, 0.9))]
+    records = {str(r): _records(k) for r, k in zip(runs, (1.0, 2.0, 4.0), strict=True)}
+    records["lqr_integral"] = _records(1.0)
+    out = report(runs, records)
+    assert out["shipped"] == str(runs[1])
+    assert out["ratio_shipped"]["nominal"] == pytest.approx(2.0)
+    assert out["iqm"]["design_scenario"] == pytest.approx(np.mean([2.0, 4.0, 8.0]))
+    assert out["ratio_iqm"]["score"] == pytest.approx(np.mean([1.0, 2.0, 4.0]))
