@@ -121,11 +121,11 @@ def _other_jobs() -> list[Job]:
         jobs.append(
             Job(f"ablation_ars_ref03_{short}_s0", "ars", e, 0, 100, residual=True, extra=("--ref-bound", "0.3"))
         )
-    jobs.append(Job("ablation_ppo_incremental", "ppo", env, 0, 1_000_000, env_kwargs={"action_mode": "incremental"}))
+    jobs.append(Job("ablation_ppo_incremental", "ppo", env, 0, 500_000, env_kwargs={"action_mode": "incremental"}))
     jobs += [
-        Job("sac_rigid_actuator_s0", "sac", env, 0, 300_000),
-        Job("td3_rigid_actuator_s0", "td3", env, 0, 300_000),
-        Job("recurrent_ppo_rigid_sensor_s0", "recurrent_ppo", "HypersonicSensorFault-v0", 0, 1_000_000),
+        Job("sac_rigid_actuator_s0", "sac", env, 0, 200_000),
+        Job("td3_rigid_actuator_s0", "td3", env, 0, 200_000),
+        Job("recurrent_ppo_rigid_sensor_s0", "recurrent_ppo", "HypersonicSensorFault-v0", 0, 500_000),
     ]
     return jobs
 
