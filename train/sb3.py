@@ -1,18 +1,20 @@
 """Train a stable-baselines3 agent on a hv_envs id.
 
-    python -m train.sb3 --algo {ppo,sac,td3} --env <id> [--timesteps N] [--seed S]
+    python -m train.sb3 --algo {ppo,sac,td3,recurrent_ppo} --env <id> [--timesteps N] [--seed S] [--residual]
                         [--env-kwargs '{"observation": "full"}'] [--config FILE] [--out DIR] [--resume]
 
-Hyper-parameters come from ``train/hyperparams/<algo>.yml`` (rl-zoo format, keyed by env id)
-unless ``--config`` names another file. Training envs are vectorized (``n_envs``), each seeded
-``seed + rank``, wrapped in :class:`~train.training_env.TrainingDistribution` (faults over the
-design bounds, randomized commands) and ``Monitor``; observations (and, for PPO, rewards) are
-normalized by ``VecNormalize``, whose statistics are saved with the model. The run directory
-holds TensorBoard and CSV logs, periodic checkpoints, evaluations on a held-out fault set, the
-final ``model.zip``, ``obs_normalization.json``, ``vecnormalize.pkl`` and ``config.json`` (the
-resolved arguments, hyper-parameters, package version and git revision). Ctrl-C or SIGTERM
-saves the model; ``--resume`` continues from the latest checkpoint with the step count
-preserved.
+Hyper-parameters come from ``train/hyperparams/<algo>.yml`` (``residual_<algo>.yml`` with
+``--residual``; rl-zoo format, keyed by env id) unless ``--config`` names another file. Training
+envs are the batched vector env (``n_envs`` vehicles, vehicle ``i`` seeded ``seed + i``) drawing
+the :class:`~train.training_env.TrainingDistribution` per vehicle (faults over the design bounds,
+randomized commands); observations (and, for PPO, rewards) are normalized by ``VecNormalize``,
+whose statistics are saved with the model. ``--residual`` puts the agent on top of
+``lqr_integral`` (:mod:`train.residual`). The run directory holds TensorBoard and CSV logs,
+periodic checkpoints, ``validation.csv`` and ``best/`` (the lowest validation score,
+:mod:`train.validation`), the final ``model.zip``, ``obs_normalization.json``,
+``vecnormalize.pkl`` and ``config.json`` (the resolved arguments, hyper-parameters, package
+version, git revision, wall time and env-steps/s). Ctrl-C or SIGTERM saves the model;
+``--resume`` continues from the latest checkpoint with the step count preserved.
 """
 
 from __future__ import annotations

@@ -319,6 +319,30 @@ def ablation_table(runs: list[Path], workers: int = 1) -> str:
     return "\n".join(lines) + "\n"
 
 
+def zoo_summary() -> str:
+    """Markdown: every zoo agent's shipped seed and IQM against ``lqr_integral``, per id (from the cards)."""
+    from train.policies import ZOO_DIR
+
+    lines = [
+        "| id | agent | nominal (lqr) | design scenario (lqr) | held-out (lqr) | ratio shipped: nominal / design / "
+        "held-out | ratio IQM over seeds: nominal / design / held-out | departures (lqr) | training |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    cards = [json.loads(p.read_text()) | {"name": p.parent.name} for p in sorted(ZOO_DIR.glob("*/card.json"))]
+    for card in sorted((c for c in cards if "summary" in c), key=lambda c: (c["env_id"], c["name"])):
+        s, lqr = card["summary"], card["summary"]["lqr_integral"]
+        shipped = s["seeds"][s["shipped"]]
+        cells = [f"{_fmt(shipped[k])} ({_fmt(lqr[k])})" for k in ("nominal", "design_scenario", "held_out")]
+        ratios = " / ".join(f"{s['ratio_shipped'][k]:.2f}x" for k in ("nominal", "design_scenario", "held_out"))
+        iqm_ratios = " / ".join(f"{s['ratio_iqm'][k]:.2f}x" for k in ("nominal", "design_scenario", "held_out"))
+        lines.append(
+            f"| {card['env_id']} | `zoo/{card['name']}` | {' | '.join(cells)} | {ratios} | {iqm_ratios} | "
+            f"{s['departures']['shipped']:.0%} ({s['departures']['lqr_integral']:.0%}) | "
+            f"{(card['wall_time_s'] or 0) / 60:.1f} min, {(card['env_steps_per_s'] or 0):.0f} env-steps/s |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(prog="python -m train.seeds", description=__doc__.splitlines()[0])
@@ -335,7 +359,11 @@ def main(argv: list[str] | None = None) -> None:
     b.add_argument("runs", nargs="+", type=Path)
     b.add_argument("--out", type=Path, default=None, help="also write the table here")
     b.add_argument("--workers", type=int, default=1)
+    sub.add_parser("summary", help="print every zoo agent against lqr_integral (markdown, from the cards)")
     a = parser.parse_args(argv)
+    if a.command == "summary":
+        print(zoo_summary())
+        return
     if a.command == "ablation":
         table = ablation_table(a.runs, a.workers)
         if a.out:
