@@ -105,6 +105,15 @@ def evaluate_runs(
     return out
 
 
+def _covered(scenario: str, env_id: str) -> bool:
+    """Whether the training distribution covers a held-out scenario's faults (gain faults of the id's target)."""
+    from hv_envs.faults import SCENARIOS
+
+    target = "actuator" if "Actuator" in env_id else "sensor"
+    faults = SCENARIOS[scenario].faults
+    return bool(faults) and all(f.kind == "gain" and f.target == target for f in faults)
+
+
 def _summary(records: list[dict[str, Any]], env_id: str) -> dict[str, float]:
     """Score per family (the leaderboard's mean of scenario means), the id's design scenario, departures."""
     by_scenario: dict[str, list[dict[str, Any]]] = {}
@@ -117,6 +126,8 @@ def _summary(records: list[dict[str, Any]], env_id: str) -> dict[str, float]:
         chosen = [m for s, m in means.items() if families[s] == family]
         out[family] = float(np.mean(chosen)) if chosen else float("nan")
     out["design_scenario"] = means.get(DESIGN_SCENARIO[env_id], float("nan"))
+    covered = [m for sc, m in means.items() if families[sc] == "held_out" and _covered(sc, env_id)]
+    out["held_out_covered"] = float(np.mean(covered)) if covered else float("nan")
     out["departures"] = float(np.mean([r["departed"] for r in records]))
     out["design_departures"] = float(
         np.mean([r["departed"] for r in records if r["family"] in ("nominal", "design")] or [np.nan])
@@ -124,7 +135,7 @@ def _summary(records: list[dict[str, Any]], env_id: str) -> dict[str, float]:
     return out
 
 
-KEYS = ("nominal", "design_scenario", "design", "held_out", "score")
+KEYS = ("nominal", "design_scenario", "design", "held_out", "held_out_covered", "score")
 
 
 def report(runs: list[Path], records: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
@@ -183,7 +194,11 @@ def ship(runs: list[Path], name: str, workers: int = 1, records: dict[str, Any] 
 
     shipped = shipped_run(runs)
     config = json.loads((shipped / "config.json").read_text())
+    saved = runs[0].parent / f"{name}_test_records.json"
+    if records is None and saved.is_file() and set(json.loads(saved.read_text())) == {*map(str, runs), "lqr_integral"}:
+        records = json.loads(saved.read_text())
     records = records or evaluate_runs(runs, workers)
+    saved.write_text(json.dumps(records, default=str))
     summary = report(runs, records)
     target = ZOO_DIR / name
     if target.exists():
@@ -226,6 +241,22 @@ def ship(runs: list[Path], name: str, workers: int = 1, records: dict[str, Any] 
     return target
 
 
+_ALGO_SOURCE = {
+    "ars": "Augmented Random Search, linear policy (train.ars; Mania, Guy and Recht 2018)",
+    "recurrent_ppo": "RecurrentPPO (sb3-contrib)",
+}
+
+
+def rewrite_card(name: str) -> Path:
+    """Rewrite a shipped agent's ``README.md`` from its ``card.json`` (no flight)."""
+    from train.policies import ZOO_DIR
+
+    card = json.loads((ZOO_DIR / name / "card.json").read_text())
+    runs = [Path(r) for r in card["summary"]["seeds"]]
+    (ZOO_DIR / name / "README.md").write_text(_card_markdown(name, card, runs))
+    return ZOO_DIR / name / "README.md"
+
+
 def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
     s = card["summary"]
     lqr = s["lqr_integral"]
@@ -234,7 +265,7 @@ def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
         "",
         card["description"] + ".",
         "",
-        f"- algorithm: {card['algo']} (stable-baselines3{' / sb3-contrib' if card['algo'] == 'recurrent_ppo' else ''})"
+        f"- algorithm: {_ALGO_SOURCE.get(card['algo'], card['algo'] + ' (stable-baselines3)')}"
         + (f", residual law bounds {card['residual']}" if card["residual"] else ""),
         f"- env kwargs: `{json.dumps(card['env_kwargs'])}`",
         f"- training: `python -m train.campaign` ({len(runs)} seeds); shipped seed {card['seed']}: "
@@ -246,8 +277,8 @@ def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
         "",
         "## Test: leaderboard default suite, seeds 0-2 (score: lower is better; departure = 10)",
         "",
-        "| | nominal | design scenario | design family | held-out family | all |",
-        "|---|---|---|---|---|---|",
+        "| | nominal | design scenario | design family | held-out family | held-out, covered by training | all |",
+        "|---|---|---|---|---|---|---|",
         "| `lqr_integral` | " + " | ".join(_fmt(lqr[k]) for k in KEYS) + " |",
         f"| shipped seed {card['seed']} | " + " | ".join(_fmt(s["seeds"][s["shipped"]][k]) for k in KEYS) + " |",
         "| IQM over seeds [95 % CI] | "
@@ -324,17 +355,19 @@ def zoo_summary() -> str:
     from train.policies import ZOO_DIR
 
     lines = [
-        "| id | agent | nominal (lqr) | design scenario (lqr) | held-out (lqr) | ratio shipped: nominal / design / "
-        "held-out | ratio IQM over seeds: nominal / design / held-out | departures (lqr) | training |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| id | agent | nominal (lqr) | design scenario (lqr) | held-out (lqr) | held-out covered by training (lqr) | "
+        "ratio shipped: nominal / design / held-out / covered | ratio IQM over seeds: the same | departures (lqr) | "
+        "training |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     cards = [json.loads(p.read_text()) | {"name": p.parent.name} for p in sorted(ZOO_DIR.glob("*/card.json"))]
     for card in sorted((c for c in cards if "summary" in c), key=lambda c: (c["env_id"], c["name"])):
         s, lqr = card["summary"], card["summary"]["lqr_integral"]
         shipped = s["seeds"][s["shipped"]]
-        cells = [f"{_fmt(shipped[k])} ({_fmt(lqr[k])})" for k in ("nominal", "design_scenario", "held_out")]
-        ratios = " / ".join(f"{s['ratio_shipped'][k]:.2f}x" for k in ("nominal", "design_scenario", "held_out"))
-        iqm_ratios = " / ".join(f"{s['ratio_iqm'][k]:.2f}x" for k in ("nominal", "design_scenario", "held_out"))
+        keys = ("nominal", "design_scenario", "held_out", "held_out_covered")
+        cells = [f"{_fmt(shipped[k])} ({_fmt(lqr[k])})" for k in keys]
+        ratios = " / ".join(f"{s['ratio_shipped'][k]:.2f}x" for k in keys)
+        iqm_ratios = " / ".join(f"{s['ratio_iqm'][k]:.2f}x" for k in keys)
         lines.append(
             f"| {card['env_id']} | `zoo/{card['name']}` | {' | '.join(cells)} | {ratios} | {iqm_ratios} | "
             f"{s['departures']['shipped']:.0%} ({s['departures']['lqr_integral']:.0%}) | "
@@ -360,7 +393,12 @@ def main(argv: list[str] | None = None) -> None:
     b.add_argument("--out", type=Path, default=None, help="also write the table here")
     b.add_argument("--workers", type=int, default=1)
     sub.add_parser("summary", help="print every zoo agent against lqr_integral (markdown, from the cards)")
+    c = sub.add_parser("card", help="rewrite a shipped agent's README.md from its card.json")
+    c.add_argument("name")
     a = parser.parse_args(argv)
+    if a.command == "card":
+        print(rewrite_card(a.name))
+        return
     if a.command == "summary":
         print(zoo_summary())
         return

@@ -49,7 +49,7 @@ def _fake_run(tmp_path, seed, score):
 
 def _records(scale):
     rows = []
-    for scenario, family in (("nominal", "nominal"), ("seed001_actuator_gain", "design"), ("x", "held_out")):
+    for scenario, family in (("nominal", "nominal"), ("seed001_actuator_gain", "design"), ("actuator_gain_easy", "held_out")):
         for seed in range(3):
             rows.append({"scenario": scenario, "family": family, "score": scale * (1 + seed), "departed": False})
     return rows
@@ -66,3 +66,4 @@ def test_report_compares_every_seed_and_their_iqm_with_lqr_integral_on_the_same_
     assert out["ratio_shipped"]["nominal"] == pytest.approx(2.0)
     assert out["iqm"]["design_scenario"] == pytest.approx(np.mean([2.0, 4.0, 8.0]))
     assert out["ratio_iqm"]["score"] == pytest.approx(np.mean([1.0, 2.0, 4.0]))
+    assert out["ratio_iqm"]["held_out_covered"] == pytest.approx(np.mean([1.0, 2.0, 4.0]))
