@@ -185,7 +185,11 @@ def _curves(runs: list[Path], shipped: Path, path: Path) -> None:
 
 
 def _fmt(x: float) -> str:
-    return f"{x:.3f}"
+    return "–" if np.isnan(x) else f"{x:.3f}"
+
+
+def _ratio(x: float) -> str:
+    return "–" if np.isnan(x) else f"{x:.2f}x"
 
 
 def ship(runs: list[Path], name: str, workers: int = 1, records: dict[str, Any] | None = None) -> Path:
@@ -282,10 +286,15 @@ def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
         "| `lqr_integral` | " + " | ".join(_fmt(lqr[k]) for k in KEYS) + " |",
         f"| shipped seed {card['seed']} | " + " | ".join(_fmt(s["seeds"][s["shipped"]][k]) for k in KEYS) + " |",
         "| IQM over seeds [95 % CI] | "
-        + " | ".join(f"{_fmt(s['iqm'][k])} [{_fmt(s['iqm_ci'][k][0])}, {_fmt(s['iqm_ci'][k][1])}]" for k in KEYS)
+        + " | ".join(
+            f"{_fmt(s['iqm'][k])} [{_fmt(s['iqm_ci'][k][0])}, {_fmt(s['iqm_ci'][k][1])}]"
+            if not np.isnan(s["iqm"][k])
+            else "–"
+            for k in KEYS
+        )
         + " |",
-        "| ratio to lqr_integral, shipped | " + " | ".join(f"{s['ratio_shipped'][k]:.2f}x" for k in KEYS) + " |",
-        "| ratio to lqr_integral, IQM | " + " | ".join(f"{s['ratio_iqm'][k]:.2f}x" for k in KEYS) + " |",
+        "| ratio to lqr_integral, shipped | " + " | ".join(_ratio(s["ratio_shipped"][k]) for k in KEYS) + " |",
+        "| ratio to lqr_integral, IQM | " + " | ".join(_ratio(s["ratio_iqm"][k]) for k in KEYS) + " |",
         "",
         f"Departures: shipped {s['departures']['shipped']:.0%} of test episodes "
         f"({s['design_departures']['shipped']:.0%} on nominal and design), `lqr_integral` "
@@ -365,9 +374,10 @@ def zoo_summary() -> str:
         s, lqr = card["summary"], card["summary"]["lqr_integral"]
         shipped = s["seeds"][s["shipped"]]
         keys = ("nominal", "design_scenario", "held_out", "held_out_covered")
-        cells = [f"{_fmt(shipped[k])} ({_fmt(lqr[k])})" for k in keys]
-        ratios = " / ".join(f"{s['ratio_shipped'][k]:.2f}x" for k in keys)
-        iqm_ratios = " / ".join(f"{s['ratio_iqm'][k]:.2f}x" for k in keys)
+        nan = float("nan")
+        cells = [f"{_fmt(shipped.get(k, nan))} ({_fmt(lqr.get(k, nan))})" for k in keys]
+        ratios = " / ".join(_ratio(s["ratio_shipped"].get(k, nan)) for k in keys)
+        iqm_ratios = " / ".join(_ratio(s["ratio_iqm"].get(k, nan)) for k in keys)
         lines.append(
             f"| {card['env_id']} | `zoo/{card['name']}` | {' | '.join(cells)} | {ratios} | {iqm_ratios} | "
             f"{s['departures']['shipped']:.0%} ({s['departures']['lqr_integral']:.0%}) | "
