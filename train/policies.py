@@ -20,6 +20,7 @@ import hashlib
 import importlib
 import importlib.util
 import inspect
+import itertools
 import json
 import re
 import zipfile
@@ -485,11 +486,12 @@ def _env_kwargs_giving(shape: tuple[int, ...], env: Any) -> list[dict[str, Any]]
     import gymnasium as gym
 
     found = []
-    for observation in ("outputs", "full"):
-        for last_action in (False, True):
-            kwargs = {"observation": observation, "include_last_action": last_action}
-            if gym.make(env.spec.id, **kwargs).observation_space.shape == shape:
-                found.append(kwargs)
+    for observation, last_action, rates in itertools.product(("outputs", "full"), (False, True), (False, True)):
+        kwargs = {"observation": observation, "include_last_action": last_action}
+        if rates:
+            kwargs.update(reference_rate=True, output_rates=True)
+        if gym.make(env.spec.id, **kwargs).observation_space.shape == shape:
+            found.append(kwargs)
     return found
 
 

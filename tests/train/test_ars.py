@@ -49,7 +49,7 @@ def test_training_validates_selects_and_resumes_to_the_same_weights(tmp_path, mo
         and json.loads((out / "best" / "selection.json").read_text())["rule"] == "lowest validation score"
     )
     config = json.loads((out / "config.json").read_text())
-    assert config["num_timesteps"] > 0 and config["residual"] == {"ref_bound": 0.3, "input_bound": 0.2}
+    assert config["num_timesteps"] > 0 and config["residual"] == {"ref_bound": 1.0, "input_bound": 0.2}
 
 
 def test_a_zero_policy_file_flies_as_lqr_integral_through_the_leaderboard_loader(tmp_path, monkeypatch):

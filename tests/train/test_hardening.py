@@ -141,7 +141,7 @@ def test_bad_worker_counts_are_refused(workers):
 # ------------------------------------------------------------------ loading agents (train.policies)
 
 ENV_ID = "HypersonicSensorFault-v0"
-AGENT_KWARGS = {"observation": "full", "include_last_action": True}
+AGENT_KWARGS = {"observation": "full", "include_last_action": True, "reference_rate": True, "output_rates": True}
 
 
 @pytest.fixture(scope="module")
@@ -201,7 +201,7 @@ def test_our_own_run_flies_with_its_env_kwargs_and_normalization(our_run, capsys
     from train.policies import policy_spec, read_agent_run
 
     run = read_agent_run(our_run / "model.zip")
-    assert run.source == "hv-ftc-bench run" and run.env_kwargs == AGENT_KWARGS and run.obs_mean.shape == (13,)
+    assert run.source == "hv-ftc-bench run" and run.env_kwargs == AGENT_KWARGS and run.obs_mean.shape == (17,)
     spec = policy_spec(str(our_run / "model.zip"))
     assert spec.env_kwargs == AGENT_KWARGS and spec.env_ids == (ENV_ID,)
     record = run_job(Job(spec.name, ENV_ID, "nominal", 0, {**spec.env_kwargs, "episode_s": 2.0}))
@@ -254,7 +254,7 @@ def test_an_observation_mismatch_fails_early_naming_the_env_kwargs(our_run, tiny
 
     from train.policies import build_policy
 
-    with pytest.raises(ValueError, match=r"observes shape \(13,\) but the env .* gives \(8,\).*include_last_action"):
+    with pytest.raises(ValueError, match=r"observes shape \(17,\) but the env .* gives \(8,\).*include_last_action"):
         build_policy(str(our_run / "model.zip"), gym.make(ENV_ID))
     with pytest.raises(ValueError, match=r"needs env kwargs \[\{'observation': 'full'"):
         build_policy(str(tiny_bare_zip), gym.make(ENV_ID))  # no run beside it: the kwargs that fit are named

@@ -95,7 +95,9 @@ def test_job_key_is_the_policys_content_not_its_name(monkeypatch):
 
 
 def test_content_hash_follows_the_weights_file(tmp_path):
-    source = next(iter(sorted(zoo_specs())))
+    source = next(
+        s for s in sorted(zoo_specs()) if (leaderboard.ROOT / "train" / "zoo" / s[4:] / "model.zip").is_file()
+    )
     directory = leaderboard.ROOT / "train" / "zoo" / source.removeprefix("zoo/")
     model = tmp_path / "agent" / "model.zip"
     model.parent.mkdir()

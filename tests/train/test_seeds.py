@@ -49,7 +49,11 @@ def _fake_run(tmp_path, seed, score):
 
 def _records(scale):
     rows = []
-    for scenario, family in (("nominal", "nominal"), ("seed001_actuator_gain", "design"), ("actuator_gain_easy", "held_out")):
+    for scenario, family in (
+        ("nominal", "nominal"),
+        ("seed001_actuator_gain", "design"),
+        ("actuator_gain_easy", "held_out"),
+    ):
         for seed in range(3):
             rows.append({"scenario": scenario, "family": family, "score": scale * (1 + seed), "departed": False})
     return rows
