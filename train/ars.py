@@ -1,6 +1,6 @@
 """Augmented Random Search for a linear residual on ``lqr_integral``, every candidate a row of one batch.
 
-    python -m train.ars --env HypersonicActuatorFault-v0 [--iterations 100] [--seed 0] [--out DIR] [--resume]
+    python -m train.ars --env HypersonicActuatorFault-v0 [--iterations 150] [--seed 0] [--out DIR] [--resume]
 
 ARS (Mania, Guy and Recht 2018, "Simple random search provides a competitive approach to
 reinforcement learning", V1-t) perturbs the weights ``M`` of a linear policy along ``K`` random
@@ -49,14 +49,14 @@ class ARSArgs:
     """Arguments of one ARS run (defaults: the campaign's recipe)."""
 
     env: str = "HypersonicActuatorFault-v0"
-    iterations: int = 100
+    iterations: int = 150
     directions: int = 32
     top: int = 16
     episodes: int = 2
     """Training episodes per direction (each flown by its + and - rows)."""
     step_size: float = 0.005
     noise: float = 0.005
-    """Perturbation scale of the weights (normalized features): about 0.02 of residual action, 6 ft of target shift."""
+    """Perturbation scale of the weights (normalized features): about 0.02 of residual action (20 ft of target)."""
     ref_bound: float = 1.0
     """Authority on the integrator's input (scaled units; 0.3 in the ablation: far less gain, see the campaign)."""
     input_bound: float = 0.2
