@@ -28,6 +28,7 @@ from gymnasium.vector.utils import batch_space
 from hv_envs.core import OBS_LIMIT, BatchCore, TaskConfig, resolve_scenario
 from hv_envs.core.config import check_keywords
 from hv_envs.core.episode import check_options, check_sampler
+from hv_envs.envs.task_view import TaskView
 
 __all__ = ["HypersonicVectorEnv"]
 
@@ -70,7 +71,7 @@ def _with_masks(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
     return out
 
 
-class HypersonicVectorEnv(gym.vector.VectorEnv):
+class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
     """N vehicles stepped as arrays (the same keywords as :class:`~hv_envs.envs.HypersonicEnv`).
 
     Parameters
@@ -112,31 +113,6 @@ class HypersonicVectorEnv(gym.vector.VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._rngs = [np.random.default_rng() for _ in range(self.num_envs)]
         self._needs_reset = np.ones(self.num_envs, dtype=bool)
-
-    @property
-    def observation_names(self) -> tuple[str, ...]:
-        """Name of each observation entry (as the single env's)."""
-        return self.task.layout.names
-
-    @property
-    def control_dt(self) -> float:
-        """Control period, s."""
-        return self.task.control_dt
-
-    @property
-    def vehicle(self) -> Any:
-        """The simulated vehicle (shared by every row)."""
-        return self.task.vehicle
-
-    @property
-    def trim_point(self) -> Any:
-        """The trim point every episode starts from."""
-        return self.task.trim_point
-
-    @property
-    def linear_model(self) -> Any:
-        """The vehicle's linearization at the trim point."""
-        return self.task.linear_model
 
     # ---------------------------------------------------------------------------- reset
 
