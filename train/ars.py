@@ -25,7 +25,6 @@ score), ``validation.csv``, ``progress.csv`` and ``config.json``.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import time
 from dataclasses import asdict, dataclass
@@ -39,7 +38,7 @@ import hv_envs
 from train.evaluate import git_revision
 from train.residual import ResidualAgent, ResidualLaw
 from train.training_env import TrainingSampler
-from train.validation import VALIDATION_SEEDS, target_of, validation_score
+from train.validation import ValidationLog, append_row, first_episodes, target_of, validation_score
 
 __all__ = ["ARSArgs", "LinearResidual", "load_policy", "train"]
 
@@ -106,38 +105,38 @@ def _episode_s(env_id: str) -> float:
 def _fly(venv: Any, law: ResidualLaw, policies: list[LinearResidual], seeds: list[int]) -> tuple[np.ndarray, int]:
     """One episode per row, row ``i`` with policy ``policies[i]`` and seed ``seeds[i]``; (returns, env steps)."""
     n = len(seeds)
-    obs, _ = venv.reset(seed=seeds)
     law.reset(n)
     weights = np.stack([p.weights for p in policies])  # (N, act, feat)
     mean, std = policies[0].mean, policies[0].std
-    running, returns, steps = np.ones(n, dtype=bool), np.zeros(n), 0
-    while running.any():
-        agent_obs = law.observe(obs)
-        z = np.concatenate([(agent_obs - mean) / std, np.ones((n, 1))], axis=1)
-        residual = np.clip(np.einsum("naf,nf->na", weights, z), -1.0, 1.0)
-        obs, reward, terminated, truncated, _ = venv.step(law.act(obs, residual))
+
+    def act(obs: np.ndarray, starts: np.ndarray) -> np.ndarray:
+        z = np.concatenate([(law.observe(obs) - mean) / std, np.ones((n, 1))], axis=1)
+        return law.act(obs, np.clip(np.einsum("naf,nf->na", weights, z), -1.0, 1.0))
+
+    returns, steps = np.zeros(n), 0
+    for reward, _, _, running in first_episodes(venv, act, seeds):
         returns += np.where(running, reward, 0.0)
         steps += int(running.sum())
-        running &= ~(terminated | truncated)
     return returns, steps
 
 
 def _statistics(venv: Any, law: ResidualLaw, seeds: list[int]) -> tuple[np.ndarray, np.ndarray]:
     """Mean and standard deviation of the agent's observation over the base law's training flights."""
-    obs, _ = venv.reset(seed=seeds)
     n = len(seeds)
     law.reset(n)
-    running, total, total_sq, count = np.ones(n, dtype=bool), 0.0, 0.0, 0
-    while running.any():
-        agent_obs = law.observe(obs).astype(float)
-        total = total + agent_obs[running].sum(0)
-        total_sq = total_sq + (agent_obs[running] ** 2).sum(0)
+    seen: list[np.ndarray] = []
+
+    def act(obs: np.ndarray, starts: np.ndarray) -> np.ndarray:
+        seen.append(law.observe(obs).astype(float))  # what the agent sees before this step
+        return law.act(obs, np.zeros((n, law.n_act)))
+
+    total, total_sq, count = 0.0, 0.0, 0
+    for k, (*_, running) in enumerate(first_episodes(venv, act, seeds)):
+        total = total + seen[k][running].sum(0)
+        total_sq = total_sq + (seen[k][running] ** 2).sum(0)
         count += int(running.sum())
-        obs, _, terminated, truncated, _ = venv.step(law.act(obs, np.zeros((n, law.n_act))))
-        running &= ~(terminated | truncated)
     mean = total / count
-    std = np.sqrt(np.maximum(total_sq / count - mean**2, 0.0))
-    return mean, np.maximum(std, 1e-3)
+    return mean, np.maximum(np.sqrt(np.maximum(total_sq / count - mean**2, 0.0)), 1e-3)
 
 
 def save_policy(path: Path, policy: LinearResidual, bounds: dict[str, float]) -> None:
@@ -186,7 +185,7 @@ def train(args: ARSArgs) -> Path:
         policy = LinearResidual(np.zeros((law.n_act, law.n_obs + 1)), mean, std)
         for name in ("validation.csv", "progress.csv"):
             (out / name).unlink(missing_ok=True)
-    validation = _Validator(args.env, env_kwargs, law, out, bounds)
+    validation = _Validator(args.env, env_kwargs, out, bounds)
     started = time.perf_counter()
     if start == 0:
         validation(policy, 0, steps)
@@ -212,8 +211,8 @@ def train(args: ARSArgs) -> Path:
             policy.weights + args.step_size / (args.top * sigma_r) * step.sum(0), policy.mean, policy.std
         )
         elapsed = wall + time.perf_counter() - started
-        _append(out / "progress.csv", {"iteration": iteration + 1, "timesteps": steps, "mean_return": float(r.mean()),
-                                       "best_return": float(r.max()), "wall_s": elapsed})  # fmt: skip
+        progress = {"iteration": iteration + 1, "timesteps": steps, "mean_return": float(r.mean())}
+        append_row(out / "progress.csv", {**progress, "best_return": float(r.max()), "wall_s": elapsed})
         if (iteration + 1) % args.validate_every == 0 or iteration + 1 == args.iterations:
             validation(policy, iteration + 1, steps)
         save_policy(out / "policy.npz", policy, bounds)
@@ -228,34 +227,19 @@ def train(args: ARSArgs) -> Path:
     return out
 
 
-def _append(path: Path, row: dict[str, Any]) -> None:
-    new = not path.is_file()
-    with path.open("a", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(row))
-        if new:
-            writer.writeheader()
-        writer.writerow(row)
-
-
 class _Validator:
-    """The campaign's validation rule for an ARS policy (the CSV and ``best/`` of ``ValidationCallback``)."""
+    """The campaign's validation rule (:class:`~train.validation.ValidationLog`) for an ARS policy."""
 
-    def __init__(self, env_id: str, env_kwargs: dict[str, Any], law: ResidualLaw, out: Path, bounds: dict) -> None:
-        self.env_id, self.env_kwargs, self.out, self.bounds = env_id, env_kwargs, out, bounds
+    def __init__(self, env_id: str, env_kwargs: dict[str, Any], out: Path, bounds: dict) -> None:
+        self.env_id, self.env_kwargs, self.bounds = env_id, env_kwargs, bounds
         self.law = ResidualLaw(gym.make(env_id, **env_kwargs), **bounds)
-        rows = list(csv.DictReader((out / "validation.csv").open())) if (out / "validation.csv").is_file() else []
-        self.best = min((float(r["score"]) for r in rows), default=float("inf"))
+        self.log = ValidationLog(out)
 
     def __call__(self, policy: LinearResidual, iteration: int, steps: int) -> None:
         agent = ResidualAgent(policy, self.law, lambda o: o)
         result = validation_score(self.env_id, self.env_kwargs, lambda o, s: agent.predict(o, episode_start=s)[0])
         row = {"timesteps": steps, **result, "iteration": iteration}
-        _append(self.out / "validation.csv", row)
-        if result["score"] < self.best:
-            self.best = result["score"]
-            save_policy(self.out / "best" / "policy.npz", policy, self.bounds)
-            selection = {"rule": "lowest validation score", **row, "seeds": list(VALIDATION_SEEDS)}
-            (self.out / "best" / "selection.json").write_text(json.dumps(selection, indent=2))
+        self.log.record(row, lambda directory: save_policy(directory / "policy.npz", policy, self.bounds))
         print(f"iteration {iteration}: {steps} steps, validation {result['score']:.4f}", flush=True)
 
 

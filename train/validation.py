@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import csv
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -22,10 +22,17 @@ import gymnasium as gym
 import numpy as np
 
 import hv_envs  # noqa: F401  (registers the ids)
-from hv_envs.faults import SCENARIOS
 from hv_envs.metrics import DEPARTURE_SCORE, commanded_change, nmae
 
-__all__ = ["VALIDATION_SEEDS", "VALIDATION_SETS", "ValidationCallback", "validation_score"]
+__all__ = [
+    "VALIDATION_SEEDS",
+    "VALIDATION_SETS",
+    "ValidationCallback",
+    "ValidationLog",
+    "append_row",
+    "first_episodes",
+    "validation_score",
+]
 
 #: Validation scenarios per fault target (disjoint from every leaderboard scenario).
 VALIDATION_SETS: dict[str, tuple[str, ...]] = {
@@ -44,6 +51,36 @@ def target_of(env_id: str) -> str:
     return "actuator" if "Actuator" in env_id else "sensor"
 
 
+def append_row(path: Path, row: dict[str, Any]) -> None:
+    """Append ``row`` to a CSV file (header on the first row)."""
+    new = not path.is_file()
+    with path.open("a", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(row))
+        if new:
+            writer.writeheader()
+        writer.writerow(row)
+
+
+def first_episodes(
+    venv: Any, act: BatchedAct, seed: list[int], options: dict[str, Any] | None = None
+) -> Iterator[tuple[np.ndarray, np.ndarray, dict[str, Any], np.ndarray]]:
+    """Fly every row of a batched env through its first episode after ``reset(seed, options)``.
+
+    Yields ``(reward, terminated, info, running)`` after each step, ``running`` marking the rows
+    that were still in their first episode during it; finished rows get a zero action (their
+    autoreset is ignored) until the last row ends.
+    """
+    obs, _ = venv.reset(seed=seed, options=options)
+    n = len(seed)
+    running, starts = np.ones(n, dtype=bool), np.ones(n, dtype=bool)
+    while running.any():
+        actions = np.asarray(act(obs, starts), dtype=np.float32).reshape(n, -1)
+        starts = np.zeros(n, dtype=bool)
+        obs, reward, terminated, truncated, info = venv.step(np.where(running[:, None], actions, 0.0))
+        yield reward, terminated, info, running.copy()
+        running &= ~(terminated | truncated)
+
+
 def validation_score(
     env_id: str, env_kwargs: dict[str, Any], act: BatchedAct, seeds: tuple[int, ...] = VALIDATION_SEEDS
 ) -> dict[str, float]:
@@ -55,45 +92,61 @@ def validation_score(
         ``score`` (the leaderboard's rule over the validation scenarios), ``departures``
         (fraction of episodes) and one ``score/<scenario>`` per scenario.
     """
-    for name in VALIDATION_SETS[target_of(env_id)]:
-        if SCENARIOS[name].family != "validation":  # pragma: no cover - a guard on the table above
-            raise ValueError(f"{name} is not a validation scenario")
-    names = [s for s in VALIDATION_SETS[target_of(env_id)] for _ in seeds]
-    row_seeds = [seed for _ in VALIDATION_SETS[target_of(env_id)] for seed in seeds]
+    scenarios = VALIDATION_SETS[target_of(env_id)]
+    names = [s for s in scenarios for _ in seeds]
     kwargs = {k: v for k, v in env_kwargs.items() if k not in ("episode_sampler", "scenario", "episode_s")}
     venv = gym.make_vec(env_id, num_envs=len(names), vectorization_mode="vector_entry_point", **kwargs)
-    base = venv.unwrapped if hasattr(venv, "unwrapped") else venv
-    obs, info = venv.reset(seed=row_seeds, options={"rows": [{"scenario": n} for n in names]})
-    outputs = list(base.vehicle.output_states)
-    trim = base.trim_point.x[outputs]
+    outputs = list(venv.unwrapped.vehicle.output_states)
+    trim = venv.unwrapped.trim_point.x[outputs]
     n = len(names)
-    running, departed = np.ones(n, dtype=bool), np.zeros(n, dtype=bool)
+    departed = np.zeros(n, dtype=bool)
     errors, commands, lengths = [], [], np.zeros(n, dtype=int)
-    starts = np.ones(n, dtype=bool)
-    while running.any():
-        actions = np.asarray(act(obs, starts), dtype=np.float32).reshape(n, -1)
-        starts[:] = False
-        obs, _, terminated, truncated, info = venv.step(np.where(running[:, None], actions, 0.0))
+    options = {"rows": [{"scenario": name} for name in names]}
+    for _, terminated, info, running in first_episodes(venv, act, [s for _ in scenarios for s in seeds], options):
         errors.append(np.where(running[:, None], info["state"][:, outputs] - trim - info["reference"], 0.0))
         commands.append(np.where(running[:, None], info["command"], 0.0))
         lengths += running
         departed |= running & terminated
-        running &= ~(terminated | truncated)
     venv.close()
     error, command = np.stack(errors, axis=1), np.stack(commands, axis=1)  # (N, T, 2)
-    scores = np.empty(n)
-    for i in range(n):
-        if departed[i]:
-            scores[i] = DEPARTURE_SCORE
-        else:
-            steps = lengths[i]
-            scores[i] = float(np.mean(nmae(error[i, :steps], commanded_change(command[i, :steps]))))
-    out: dict[str, float] = {}
-    for name in VALIDATION_SETS[target_of(env_id)]:
-        out[f"score/{name}"] = float(np.mean(scores[[k for k, s in enumerate(names) if s == name]]))
-    out["score"] = float(np.mean([out[f"score/{s}"] for s in VALIDATION_SETS[target_of(env_id)]]))
+    scores = np.array([
+        DEPARTURE_SCORE if departed[i] else float(np.mean(nmae(error[i, :k], commanded_change(command[i, :k]))))
+        for i, k in enumerate(lengths)
+    ])  # fmt: skip
+    out = {f"score/{s}": float(np.mean(scores[[k for k, name in enumerate(names) if name == s]])) for s in scenarios}
+    out["score"] = float(np.mean([out[f"score/{s}"] for s in scenarios]))
     out["departures"] = float(np.mean(departed))
     return out
+
+
+class ValidationLog:
+    """A run's ``validation.csv`` and ``best/`` (with ``selection.json``): the one place the rule is applied.
+
+    Parameters
+    ----------
+    out : Path
+        Run directory. A resumed run keeps the best score already in its CSV.
+    """
+
+    def __init__(self, out: Path) -> None:
+        self.path, self.best_dir = Path(out) / "validation.csv", Path(out) / "best"
+        self.rows: list[dict[str, str]] = []
+        if self.path.is_file():
+            with self.path.open() as handle:
+                self.rows = list(csv.DictReader(handle))
+        self.best = min((float(r["score"]) for r in self.rows), default=float("inf"))
+
+    def record(self, row: dict[str, Any], save_best: Callable[[Path], None]) -> bool:
+        """Append ``row`` (with a ``score``); if it is the lowest so far, ``save_best(best_dir)``. True if it was."""
+        append_row(self.path, row)
+        if row["score"] >= self.best:
+            return False
+        self.best = row["score"]
+        self.best_dir.mkdir(parents=True, exist_ok=True)
+        save_best(self.best_dir)
+        selection = {"rule": "lowest validation score", **row, "seeds": list(VALIDATION_SEEDS)}
+        (self.best_dir / "selection.json").write_text(json.dumps(selection, indent=2))
+        return True
 
 
 def _callback_base() -> type:
@@ -133,17 +186,9 @@ class ValidationCallback(_callback_base()):
     ) -> None:
         super().__init__(verbose=0)
         self.env_id, self.env_kwargs, self.make_act = env_id, env_kwargs, make_act
-        self.path = Path(out) / "validation.csv"
-        self.best_dir = Path(out) / "best"
         self.eval_freq, self.save_best = int(eval_freq), save_best
-        self.best = float("inf")
-        self._next = 0
-        if self.path.is_file():  # a resumed run keeps its best so far
-            with self.path.open() as handle:
-                rows = list(csv.DictReader(handle))
-            if rows:
-                self.best = min(float(r["score"]) for r in rows)
-                self._next = int(rows[-1]["timesteps"]) + self.eval_freq
+        self.log = ValidationLog(out)
+        self._next = int(self.log.rows[-1]["timesteps"]) + self.eval_freq if self.log.rows else 0
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next:
@@ -154,19 +199,6 @@ class ValidationCallback(_callback_base()):
     def validate(self) -> dict[str, float]:
         """Score the current policy now; save it if it is the best so far."""
         result = validation_score(self.env_id, self.env_kwargs, self.make_act(self.model))
-        row = {"timesteps": int(self.num_timesteps), **result}
-        new = not self.path.is_file()
-        with self.path.open("a", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=list(row))
-            if new:
-                writer.writeheader()
-            writer.writerow(row)
+        self.log.record({"timesteps": int(self.num_timesteps), **result}, self.save_best)
         self.logger.record("validation/score", result["score"])
-        if result["score"] < self.best:
-            self.best = result["score"]
-            self.best_dir.mkdir(parents=True, exist_ok=True)
-            self.save_best(self.best_dir)
-            (self.best_dir / "selection.json").write_text(
-                json.dumps({"rule": "lowest validation score", **row, "seeds": list(VALIDATION_SEEDS)}, indent=2)
-            )
         return result

@@ -116,5 +116,11 @@ def test_recurrent_ppo_trains_and_flies_through_the_zoo_loader(tmp_path, monkeyp
     first, _ = agent.predict(obs, episode_start=np.array([True]))
     second, _ = agent.predict(obs, episode_start=np.array([False]))
     again, _ = agent.predict(obs, episode_start=np.array([True]))
-    np.testing.assert_array_equal(first, again)  # the LSTM state is kept between calls and reset at a start
-    assert first.shape == (2,) and second.shape == (2,)
+    # what the model gives with its state carried by hand: the loader must carry it the same way
+    model, norm = agent.model, agent._normalize(obs)
+    expected_first, state = model.predict(norm, state=None, episode_start=np.array([True]), deterministic=True)
+    expected_second, _ = model.predict(norm, state=state, episode_start=np.array([False]), deterministic=True)
+    np.testing.assert_array_equal(first, expected_first)
+    np.testing.assert_array_equal(second, expected_second)
+    assert not np.array_equal(second, first)  # the carried state changes the action: the test can tell
+    np.testing.assert_array_equal(again, first)  # and a start resets it

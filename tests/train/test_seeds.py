@@ -71,3 +71,12 @@ def test_report_compares_every_seed_and_their_iqm_with_lqr_integral_on_the_same_
     assert out["iqm"]["design_scenario"] == pytest.approx(np.mean([2.0, 4.0, 8.0]))
     assert out["ratio_iqm"]["score"] == pytest.approx(np.mean([1.0, 2.0, 4.0]))
     assert out["ratio_iqm"]["held_out_covered"] == pytest.approx(np.mean([1.0, 2.0, 4.0]))
+
+
+def test_validation_sets_hold_validation_scenarios_only():
+    from hv_envs.faults import SCENARIOS
+    from train.validation import VALIDATION_SEEDS, VALIDATION_SETS
+
+    for names in VALIDATION_SETS.values():
+        assert names and all(SCENARIOS[n].family == "validation" for n in names)
+    assert not set(VALIDATION_SEEDS) & {0, 1, 2}  # the leaderboard's seeds
