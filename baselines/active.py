@@ -116,13 +116,13 @@ class SensorGainEstimatingLQR(LQRIntegralPolicy):
         }
 
     def _act(self, observation: np.ndarray, state: dict[str, Any]):
-        raw = self.reader.measured(observation, self.states) * self._tx_inv
+        raw = self.reader.measured(observation, self.states) * self.tx_inv
         x = raw.copy()
         x[:2] = raw[:2] / state["gains"]
         self._accumulate(state, raw, x)
-        ref = self.reader.reference(observation) * self._ty_inv
+        ref = self.reader.reference(observation) * self.ty_inv
         error = x[:2] - ref
-        u = np.clip(-self._kx @ x - self._ki @ state["integral"], -1.0, 1.0)
+        u = np.clip(-self.kx @ x - self.ki @ state["integral"], -1.0, 1.0)
         state["integral"] = state["integral"] + self._dt * error
         state["last_u"] = u
         return u, state

@@ -57,10 +57,12 @@ class LQRIntegralPolicy(ClassicalPolicy):
         state_weights = np.array([1.0 if i < 5 else 0.0 for i in range(n)])
         q = np.diag(np.concatenate([state_weights, q_int * np.ones(p)]))
         k = lqr_gain(a_aug, b_aug, q, np.eye(m))
-        self._kx, self._ki = k[:, :n], k[:, n:]
+        #: gains on the scaled state and on the integral; scalings of the state and of the error (public: the
+        #: residual agents and the reproductions build on them)
+        self.kx, self.ki = k[:, :n], k[:, n:]
         self.reader = ObservationReader(env)
-        self._tx_inv = 1.0 / np.diag(plant.Tx)
-        self._ty_inv = 1.0 / np.diag(plant.Ty)[rows]
+        self.tx_inv = 1.0 / np.diag(plant.Tx)
+        self.ty_inv = 1.0 / np.diag(plant.Ty)[rows]
         self._dt = base.control_dt
         self._p = p
 
@@ -68,7 +70,7 @@ class LQRIntegralPolicy(ClassicalPolicy):
         return np.zeros(self._p)
 
     def _act(self, observation: np.ndarray, integral: np.ndarray):
-        x = self.reader.measured(observation, self.states) * self._tx_inv
-        error = self.reader.read(observation, tuple(f"err_{c}" for c in self.outputs)) * self._ty_inv
-        u = np.clip(-self._kx @ x - self._ki @ integral, -1.0, 1.0)
+        x = self.reader.measured(observation, self.states) * self.tx_inv
+        error = self.reader.read(observation, tuple(f"err_{c}" for c in self.outputs)) * self.ty_inv
+        u = np.clip(-self.kx @ x - self.ki @ integral, -1.0, 1.0)
         return u, integral + self._dt * error

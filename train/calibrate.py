@@ -63,17 +63,17 @@ class BumplessLQR(LQRIntegralPolicy):
     def __init__(self, env: Any, **kw: Any) -> None:
         super().__init__(env, **kw)
         self._start = np.zeros(self._p)
-        self._used = np.flatnonzero(np.abs(self._kx).sum(axis=1) > 0)
+        self._used = np.flatnonzero(np.abs(self.kx).sum(axis=1) > 0)
 
     def _initial_state(self) -> np.ndarray:
         return self._start.copy()
 
     def match(self, observation: np.ndarray, action: np.ndarray) -> None:
         """Take the integral state that reproduces ``action`` at ``observation``."""
-        x = self.reader.measured(observation, self.states) * self._tx_inv
+        x = self.reader.measured(observation, self.states) * self.tx_inv
         rows = self._used
-        rhs = -self._kx[rows] @ x - np.asarray(action, dtype=float)[rows]
-        self._start = np.linalg.lstsq(self._ki[rows], rhs, rcond=None)[0]
+        rhs = -self.kx[rows] @ x - np.asarray(action, dtype=float)[rows]
+        self._start = np.linalg.lstsq(self.ki[rows], rhs, rcond=None)[0]
 
 
 class SwitchAtOnset(ClassicalPolicy):

@@ -561,9 +561,10 @@ class ZooAgent:
                 raise ValueError(f"policy {str(model_path)!r} is a residual agent: its base law needs the env")
             from train.residual import ResidualAgent, ResidualLaw
 
-            self._residual = ResidualAgent(self.model, ResidualLaw(env, **self.run.residual), self._normalize)
+            self._residual = ResidualAgent(self.model, ResidualLaw(env, **self.run.residual), self.normalize)
 
-    def _normalize(self, obs: np.ndarray) -> np.ndarray:
+    def normalize(self, obs: np.ndarray) -> np.ndarray:
+        """The run's observation normalization (VecNormalize's, clipped), or the observation as float32."""
         obs = np.asarray(obs, dtype=np.float32)
         if self._mean is None:
             return obs
@@ -572,7 +573,7 @@ class ZooAgent:
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         if self._residual is not None:
             return self._residual.predict(observation, episode_start=episode_start, deterministic=deterministic)
-        obs = self._normalize(observation)
+        obs = self.normalize(observation)
         if self._recurrent and state is None:  # the evaluator passes no state: keep the LSTM's here
             action, self._lstm_state = self.model.predict(
                 obs, state=self._lstm_state, episode_start=episode_start, deterministic=deterministic

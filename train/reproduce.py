@@ -820,7 +820,7 @@ def _robust_lines(seeds: int) -> list[str]:
         n, p = plant.A.shape[0], plant.C.shape[0]
         a_aug = np.block([[plant.A, np.zeros((n, p))], [plant.C, np.zeros((p, p))]])
         b_aug = np.vstack([plant.B, np.zeros((p, plant.B.shape[1]))])
-        k_lqr = np.hstack([lqr._kx, lqr._ki])
+        k_lqr = np.hstack([lqr.kx, lqr.ki])
         corners = np.linspace(*ROBUST_FAULT_BOUNDS, 6)
         lqr_slowest = [
             float(np.max(np.linalg.eigvals(a_aug - b_aug @ np.diag(f) @ k_lqr).real))

@@ -54,13 +54,13 @@ class ResidualLaw:
         if base.task.action_mode != "absolute":
             raise ValueError(f"the residual law needs action_mode='absolute', got {base.task.action_mode!r}")
         lqr = LQRIntegralPolicy(env)
-        self.kx, self.ki = lqr._kx, lqr._ki
+        self.kx, self.ki = lqr.kx, lqr.ki
         reader = lqr.reader
         names = reader.names
         self.x_index = [names.index(f"meas_{s}") for s in lqr.states]
         self.e_index = [names.index(f"err_{c}") for c in lqr.outputs]
-        self.x_gain = reader.scales[self.x_index] * lqr._tx_inv  # observation -> the LQR's scaled state
-        self.e_gain = reader.scales[self.e_index] * lqr._ty_inv
+        self.x_gain = reader.scales[self.x_index] * lqr.tx_inv  # observation -> the LQR's scaled state
+        self.e_gain = reader.scales[self.e_index] * lqr.ty_inv
         self.dt = base.control_dt
         self.ref_bound, self.input_bound = float(ref_bound), float(input_bound)
         self.n_obs = len(names) + len(self.e_index)

@@ -117,7 +117,7 @@ def test_recurrent_ppo_trains_and_flies_through_the_zoo_loader(tmp_path, monkeyp
     second, _ = agent.predict(obs, episode_start=np.array([False]))
     again, _ = agent.predict(obs, episode_start=np.array([True]))
     # what the model gives with its state carried by hand: the loader must carry it the same way
-    model, norm = agent.model, agent._normalize(obs)
+    model, norm = agent.model, agent.normalize(obs)
     expected_first, state = model.predict(norm, state=None, episode_start=np.array([True]), deterministic=True)
     expected_second, _ = model.predict(norm, state=state, episode_start=np.array([False]), deterministic=True)
     np.testing.assert_array_equal(first, expected_first)
