@@ -188,6 +188,8 @@ def summarize(records: list[dict[str, Any]]) -> dict[tuple[str, str], dict[str, 
         groups[(r["vehicle"], r["policy"])].append(r)
     out = {}
     for key, rows in groups.items():
+        # a fixed order (scenario, seed), not the store's: the bootstrap CI must not depend on what flew first
+        rows = sorted(rows, key=lambda r: (r["scenario"], r["seed"]))
         by_scenario: dict[str, list[float]] = defaultdict(list)
         for r in rows:
             by_scenario[r["scenario"]].append(r["score"])

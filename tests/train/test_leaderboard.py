@@ -139,3 +139,17 @@ def test_rerun_after_a_policy_change_reflies_that_policy_only(tmp_path, monkeypa
     text = partial[0].read_text()
     assert "Track `full`" in text and "1 (deterministic)" in text
     assert np.isfinite([r["score"] for r in second]).all()
+
+
+def test_summary_does_not_depend_on_the_order_records_were_stored():
+    from train.leaderboard import summarize
+
+    rng = np.random.default_rng(0)
+    records = [
+        {"vehicle": "crm_rigid", "policy": "p", "scenario": sc, "seed": seed, "score": float(rng.random()),
+         "family": SCENARIOS[sc].family, "departed": False, "recovery_time_s": float("nan"), "effort": 0.0,
+         "saturation_fraction": 0.0}
+        for sc in ("nominal", "sensor_bias_h_medium", "actuator_gain_easy") for seed in range(3)
+    ]  # fmt: skip
+    shuffled = [records[i] for i in rng.permutation(len(records))]
+    assert repr(summarize(records)) == repr(summarize(shuffled))  # repr: NaN fields compare equal
