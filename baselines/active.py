@@ -4,7 +4,8 @@ What it measures: the full state (``observation="full"``), and its own applied a
 
 What it identifies: multiplicative gain faults on the altitude and airspeed sensors,
 ``h_meas - h* = f_h (h - h*)`` and ``V_meas - V* = f_V (V - V*)`` (seed 000's ``F``, eq. (8)),
-from two analytic redundancies of the model, over windows of ``window_s``:
+from two analytic redundancies of the model (:class:`baselines.dead_reckoning.AnalyticRedundancy`),
+over windows of ``window_s``:
 
 * kinematics, ``h_dot = V sin(theta - alpha)``: over a window the measured altitude change is
   ``f_h`` times the change predicted from the measured pitch and angle of attack,
@@ -36,8 +37,8 @@ from typing import Any
 
 import numpy as np
 
+from baselines.dead_reckoning import AnalyticRedundancy
 from baselines.lqr import LQRIntegralPolicy
-from baselines.observer_ftc import ScaledPlant
 
 __all__ = ["SensorGainEstimatingLQR"]
 
@@ -86,18 +87,12 @@ class SensorGainEstimatingLQR(LQRIntegralPolicy):
             if not (np.isfinite(value) and ok):
                 raise ValueError(f"{label}={value!r} is not allowed (see the SensorGainEstimatingLQR docstring)")
         base = env.unwrapped
-        plant = ScaledPlant.from_env(env)
         self._steps = max(1, int(round(window_s / base.control_dt)))
         self._forgetting = forgetting
         self._min_excitation = min_excitation
         self._hysteresis = hysteresis
         self._range = (gain_min, gain_max)
-        trim = base.trim_point.x
-        self._theta, self._alpha = self.states.index("theta"), self.states.index("alpha")
-        self._v_trim_scaled = trim[1] / plant.Tx[0, 0]  # V_trim in scaled altitude units per s
-        self._gamma_trim = trim[self._theta] - trim[self._alpha]
-        self._angle_scale = plant.Tx[self._theta, self._theta]  # rad per scaled angle unit
-        self._a_v, self._b_v = plant.A[1], plant.B[1]
+        self._redundancy = AnalyticRedundancy(env)
 
     def gain_estimates(self, index: int = 0) -> np.ndarray:
         """Current estimates ``[f_h, f_V]`` for environment ``index`` (ones before the first step)."""
@@ -132,10 +127,7 @@ class SensorGainEstimatingLQR(LQRIntegralPolicy):
         if state["window_meas"] is None:
             state["window_meas"] = raw[:2].copy()
             return
-        gamma = self._gamma_trim + self._angle_scale * (x[self._theta] - x[self._alpha])
-        h_rate = self._v_trim_scaled * np.sin(gamma)
-        v_rate = self._a_v @ x + self._b_v @ state["last_u"]
-        state["window_pred"] += self._dt * np.array([h_rate, v_rate])
+        state["window_pred"] += self._dt * self._redundancy.rates(x, state["last_u"])[0]
         state["step"] += 1
         if state["step"] < self._steps:
             return

@@ -36,11 +36,14 @@ import numpy as np
 
 import hv_envs
 from train.evaluate import git_revision
-from train.residual import ResidualAgent, ResidualLaw
+from train.residual import DirectLaw, ResidualAgent, ResidualLaw
 from train.training_env import TrainingSampler
 from train.validation import ValidationLog, append_row, first_episodes, target_of, validation_score
 
-__all__ = ["ARSArgs", "LinearResidual", "load_policy", "train"]
+__all__ = ["ARSArgs", "BASES", "LinearResidual", "load_policy", "make_law", "train"]
+
+#: What an ARS linear policy can act on.
+BASES = ("lqr_integral", "lqr_dead_reckoning", "none")
 
 
 @dataclass
@@ -59,6 +62,11 @@ class ARSArgs:
     ref_bound: float = 1.0
     """Authority on the integrator's input (scaled units; 0.3 in the ablation: far less gain, see the campaign)."""
     input_bound: float = 0.2
+    base: str = "lqr_integral"
+    """The law the linear policy acts on: a residual on ``"lqr_integral"`` or ``"lqr_dead_reckoning"``
+    (:class:`baselines.dead_reckoning.DeadReckoningLQR`), or ``"none"`` (pure RL, ``M = 0`` holds trim)."""
+    innovations: bool = False
+    """Give a residual :meth:`train.residual.ResidualLaw.innovation` (measured minus predicted h, V change)."""
     seed: int = 0
     validate_every: int = 5
     out: str | None = None
@@ -74,6 +82,10 @@ class ARSArgs:
         for name in ("step_size", "noise"):
             if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {getattr(self, name)!r}")
+        if self.base not in BASES:
+            raise ValueError(f"base={self.base!r} is not allowed; allowed: {list(BASES)}")
+        if self.innovations and self.base == "none":
+            raise ValueError("innovations=True needs a residual base law (they extend the residual law's observation)")
         if self.env not in hv_envs.ENV_IDS:
             raise ValueError(f"env={self.env!r} is not a hv_envs id; allowed: {sorted(hv_envs.ENV_IDS)}")
 
@@ -102,7 +114,10 @@ def _episode_s(env_id: str) -> float:
     return 100.0 if env_id.startswith("Flexible") else 60.0
 
 
-def _fly(venv: Any, law: ResidualLaw, policies: list[LinearResidual], seeds: list[int]) -> tuple[np.ndarray, int]:
+Law = ResidualLaw | DirectLaw
+
+
+def _fly(venv: Any, law: Law, policies: list[LinearResidual], seeds: list[int]) -> tuple[np.ndarray, int]:
     """One episode per row, row ``i`` with policy ``policies[i]`` and seed ``seeds[i]``; (returns, env steps)."""
     n = len(seeds)
     law.reset(n)
@@ -120,7 +135,7 @@ def _fly(venv: Any, law: ResidualLaw, policies: list[LinearResidual], seeds: lis
     return returns, steps
 
 
-def _statistics(venv: Any, law: ResidualLaw, seeds: list[int]) -> tuple[np.ndarray, np.ndarray]:
+def _statistics(venv: Any, law: Law, seeds: list[int]) -> tuple[np.ndarray, np.ndarray]:
     """Mean and standard deviation of the agent's observation over the base law's training flights."""
     n = len(seeds)
     law.reset(n)
@@ -139,27 +154,42 @@ def _statistics(venv: Any, law: ResidualLaw, seeds: list[int]) -> tuple[np.ndarr
     return mean, np.maximum(np.sqrt(np.maximum(total_sq / count - mean**2, 0.0)), 1e-3)
 
 
-def save_policy(path: Path, policy: LinearResidual, bounds: dict[str, float]) -> None:
-    """``policy.npz``: weights, normalization and the law's bounds."""
+def make_law(env: gym.Env, law: dict[str, Any]) -> Law:
+    """The law a policy acts on, from its saved description (``base`` absent: ``lqr_integral``)."""
+    base = law.get("base", "lqr_integral")
+    if base == "none":
+        return DirectLaw(env)
+    return ResidualLaw(
+        env,
+        ref_bound=float(law["ref_bound"]),
+        input_bound=float(law["input_bound"]),
+        innovations=bool(law.get("innovations", False)),
+        dead_reckoning=base == "lqr_dead_reckoning",
+    )
+
+
+def save_policy(path: Path, policy: LinearResidual, law: dict[str, Any]) -> None:
+    """``policy.npz``: weights, normalization and the law's description (base, bounds, innovations)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(path, weights=policy.weights, mean=policy.mean, std=policy.std, **bounds)
+    np.savez(path, weights=policy.weights, mean=policy.mean, std=policy.std, **law)
 
 
 def load_policy(path: Path, env: gym.Env) -> ResidualAgent:
     """A saved ``policy.npz`` on ``env`` as a leaderboard policy (SB3's ``predict``)."""
     data = np.load(Path(path))
-    law = ResidualLaw(env, ref_bound=float(data["ref_bound"]), input_bound=float(data["input_bound"]))
+    law = make_law(env, {k: data[k].item() for k in data.files if k not in ("weights", "mean", "std")})
     policy = LinearResidual(data["weights"], data["mean"], data["std"])
     return ResidualAgent(policy, law, lambda o: o)
 
 
 def train(args: ARSArgs) -> Path:
     """Run ARS; return the run directory."""
-    out = Path(args.out or Path("runs") / "ars" / f"ars_residual_{args.env}_s{args.seed}")
+    kind = "linear" if args.base == "none" else "residual"
+    out = Path(args.out or Path("runs") / "ars" / f"ars_{kind}_{args.env}_s{args.seed}")
     out.mkdir(parents=True, exist_ok=True)
     env_kwargs = _env_kwargs(args.env)
-    bounds = {"ref_bound": args.ref_bound, "input_bound": args.input_bound}
-    law = ResidualLaw(gym.make(args.env, **env_kwargs), **bounds)
+    bounds = _law_description(args)
+    law = make_law(gym.make(args.env, **env_kwargs), bounds)
     sampler = TrainingSampler(target_of(args.env), _episode_s(args.env))
     n_rows = 2 * args.directions * args.episodes
     venv = gym.make_vec(
@@ -169,7 +199,8 @@ def train(args: ARSArgs) -> Path:
     config = {
         "args": {**asdict(args), "algo": "ars"},
         "env_kwargs": env_kwargs,
-        "residual": bounds,
+        "residual": None if args.base == "none" else bounds,
+        "law": bounds,
         "package_version": hv_envs.__version__,
         "git_revision": git_revision(),
     }
@@ -179,9 +210,12 @@ def train(args: ARSArgs) -> Path:
         policy = LinearResidual(state["weights"], state["mean"], state["std"])
         start, steps, wall = int(state["iteration"]), int(state["steps"]), float(state["wall"])
     else:
-        mean, std = _statistics(
-            venv, law, [int(s) for s in np.random.default_rng([args.seed, 0]).integers(2**31, size=n_rows)]
-        )
+        if args.base == "none":  # trim-hold flights never move the input entries: their std would be the floor
+            mean, std = np.zeros(law.n_obs), np.ones(law.n_obs)  # the env's observation is scaled already
+        else:
+            mean, std = _statistics(
+                venv, law, [int(s) for s in np.random.default_rng([args.seed, 0]).integers(2**31, size=n_rows)]
+            )
         policy = LinearResidual(np.zeros((law.n_act, law.n_obs + 1)), mean, std)
         for name in ("validation.csv", "progress.csv"):
             (out / name).unlink(missing_ok=True)
@@ -227,12 +261,21 @@ def train(args: ARSArgs) -> Path:
     return out
 
 
+def _law_description(args: ARSArgs) -> dict[str, Any]:
+    if args.base == "none":
+        return {"base": "none"}
+    bounds: dict[str, Any] = {"ref_bound": args.ref_bound, "input_bound": args.input_bound}
+    if args.innovations:
+        bounds["innovations"] = True
+    return bounds if args.base == "lqr_integral" else {"base": args.base, **bounds}
+
+
 class _Validator:
     """The campaign's validation rule (:class:`~train.validation.ValidationLog`) for an ARS policy."""
 
     def __init__(self, env_id: str, env_kwargs: dict[str, Any], out: Path, bounds: dict) -> None:
         self.env_id, self.env_kwargs, self.bounds = env_id, env_kwargs, bounds
-        self.law = ResidualLaw(gym.make(env_id, **env_kwargs), **bounds)
+        self.law = make_law(gym.make(env_id, **env_kwargs), bounds)
         self.log = ValidationLog(out)
 
     def __call__(self, policy: LinearResidual, iteration: int, steps: int) -> None:
@@ -252,7 +295,9 @@ def main(argv: list[str] | None = None) -> None:
         parser.add_argument(f"--{name.replace('_', '-')}", type=int, default=getattr(defaults, name))
     for name in ("step_size", "noise", "ref_bound", "input_bound"):
         parser.add_argument(f"--{name.replace('_', '-')}", type=float, default=getattr(defaults, name))
-    parser.add_argument("--out", default=None, help="run directory (default: runs/ars/ars_residual_<env>_s<seed>)")
+    parser.add_argument("--base", default=defaults.base, choices=BASES, help="law the policy acts on")
+    parser.add_argument("--innovations", action="store_true", help="residual observes the h, V innovations")
+    parser.add_argument("--out", default=None, help="run directory (default: runs/ars/ars_<kind>_<env>_s<seed>)")
     parser.add_argument("--resume", action="store_true", help="continue from the run directory's state.npz")
     a = vars(parser.parse_args(argv))
     print(f"saved to {train(ARSArgs(**a))}")

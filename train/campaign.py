@@ -47,6 +47,8 @@ class Job:
     config: str | None = None
     extra: tuple[str, ...] = ()
     """Further command-line arguments (ARS's hyper-parameters)."""
+    eval_freq: int = 100_000
+    """Env steps between validation flights (SB3 runs)."""
 
     def command(self, root: Path) -> list[str]:
         if self.algo == "ars":  # timesteps counts ARS iterations
@@ -54,7 +56,7 @@ class Job:
             return cmd + ["--iterations", str(self.timesteps), "--out", str(root / self.name), "--resume", *self.extra]
         cmd = [sys.executable, "-m", "train.sb3", "--algo", self.algo, "--env", self.env, "--seed", str(self.seed)]
         cmd += ["--timesteps", str(self.timesteps), "--out", str(root / self.name), "--resume"]
-        cmd += ["--eval-freq", "100000", "--no-progress-bar"]
+        cmd += ["--eval-freq", str(self.eval_freq), "--no-progress-bar"]
         if self.residual:
             cmd.append("--residual")
         if self.env_kwargs:
@@ -80,6 +82,57 @@ def _main_jobs() -> list[Job]:
             jobs.append(Job(f"ars_residual_{short}_s{seed}", "ars", env, seed, ARS_ITERATIONS, residual=True))
             jobs.append(Job(f"ppo_{short}_s{seed}", "ppo", env, seed, 1_000_000))
     return jobs
+
+
+#: Pure ARS: a linear policy on the env's observation from M = 0 (trim hold), no base law. Larger
+#: steps than the residual's (0.005 moved a policy too little in 150 iterations; noise and step
+#: 0.02 stalled at 5.0, 0.05 reached 0.036 on validation; rigid actuator id, seed 0, validation only).
+ARS_LINEAR = ("--base", "none", "--noise", "0.05", "--step-size", "0.05", "--validate-every", "10")
+ARS_LINEAR_ITERATIONS = 400
+
+
+#: Residual on lqr_dead_reckoning, observing the innovations (sensor ids: the actuator ids' faults
+#: break its airspeed redundancy, which reads the applied input).
+ARS_DEAD_RECKONING = ("--base", "lqr_dead_reckoning", "--innovations")
+
+
+def _dead_reckoning_jobs() -> list[Job]:
+    return [
+        Job(
+            f"ars_residual_dr_{short}_s{seed}",
+            "ars",
+            env,
+            seed,
+            ARS_ITERATIONS,
+            residual=True,
+            extra=ARS_DEAD_RECKONING,
+        )  # fmt: skip
+        for seed in SEEDS
+        for env, short in SHORT.items()
+        if "Sensor" in env
+    ]
+
+
+def _linear_jobs() -> list[Job]:
+    return [
+        Job(f"ars_linear_{short}_s{seed}", "ars", env, seed, ARS_LINEAR_ITERATIONS, extra=ARS_LINEAR)
+        for seed in SEEDS
+        for env, short in SHORT.items()
+    ]
+
+
+#: Env steps of an off-policy agent (SAC, TD3): 8 batched envs, 2 gradient steps per 8 env steps run
+#: at 385 (SAC) / 775 (TD3) env-steps/s here, so 200k steps take 9 / 4 min; validated every 25k.
+OFF_POLICY_STEPS = 200_000
+
+
+def _off_policy_jobs() -> list[Job]:
+    return [
+        Job(f"{algo}_{short}_s{seed}", algo, env, seed, OFF_POLICY_STEPS, eval_freq=25_000)
+        for seed in SEEDS
+        for env, short in SHORT.items()
+        for algo in ("td3", "sac")
+    ]
 
 
 #: ARS iterations of a shipped residual (each 2 x 32 x 2 episodes: 154k env steps rigid, 256k flexible).
@@ -114,6 +167,11 @@ def _other_jobs() -> list[Job]:
             Job(f"ablation_residual_{variant}_{SHORT[e]}_s0", "ppo", e, 0, 500_000, residual=True, config=config)
             for e in ("HypersonicSensorFault-v0", "HypersonicActuatorFault-v0")
         ]
+    # the innovations as features of a residual on lqr_integral, from M = 0 (the residual's step, and 6x)
+    for name, extra in (("", ()), ("_step003", ("--step-size", "0.03", "--noise", "0.01"))):
+        job = f"ablation_ars_innovations{name}_rigid_sensor_s0"
+        jobs.append(Job(job, "ars", "HypersonicSensorFault-v0", 0, ARS_ITERATIONS, residual=True,
+                        extra=("--innovations", *extra)))  # fmt: skip
     for name, extra in ARS_ABLATION.items():
         jobs.append(Job(name, "ars", env, 0, 100, residual=True, extra=extra))
     # the first ARS recipe (ref_bound 0.3) on every id
@@ -123,8 +181,6 @@ def _other_jobs() -> list[Job]:
         )
     jobs.append(Job("ablation_ppo_incremental", "ppo", env, 0, 500_000, env_kwargs={"action_mode": "incremental"}))
     jobs += [
-        Job("sac_rigid_actuator_s0", "sac", env, 0, 200_000),
-        Job("td3_rigid_actuator_s0", "td3", env, 0, 200_000),
         Job("recurrent_ppo_rigid_sensor_s0", "recurrent_ppo", "HypersonicSensorFault-v0", 0, 500_000),
     ]
     return jobs
@@ -134,7 +190,8 @@ def _ordered() -> list[Job]:
     """The residual ablations first (they decided the residual recipe), then the shipped seeds, then the rest."""
     main, others = _main_jobs(), _other_jobs()
     first = [j for j in others if j.name.startswith(("ablation_residual", "ppo_residual", "ablation_ars"))]
-    return first + main + [j for j in others if j not in first]
+    later = _dead_reckoning_jobs() + _linear_jobs() + _off_policy_jobs()
+    return first + main + later + [j for j in others if j not in first]
 
 
 #: Every job, in run order.

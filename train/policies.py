@@ -119,6 +119,12 @@ def _robust(env: Any) -> Any:
     return FuzzyPDCPolicy(env, robust_design(env), name="robust_state_feedback")
 
 
+def _dead_reckoning(env: Any) -> Any:
+    from baselines.dead_reckoning import DeadReckoningLQR
+
+    return DeadReckoningLQR(env)
+
+
 def _lqr(env: Any) -> Any:
     from baselines.lqr import LQRIntegralPolicy
 
@@ -137,6 +143,7 @@ _FACTORIES = {
     "observer_ftc_weighted": _observer_weighted,
     "robust_state_feedback": _robust,
     "active_sensor_gain_lqr": _active,
+    "lqr_dead_reckoning": _dead_reckoning,
 }
 
 #: The helper each factory above calls and the module that holds the policy's code (for the content hash).
@@ -145,6 +152,7 @@ _BUILTIN_CODE = {
     "observer_ftc_ff": (_observer_ftc, "baselines.observer_ftc"),
     "observer_nominal": (_observer_ftc, "baselines.observer_ftc"),
     "lqr_integral": (_lqr, "baselines.lqr"),
+    "lqr_dead_reckoning": (_dead_reckoning, "baselines.dead_reckoning"),
     "fuzzy_reliable_actuator": (_fuzzy, "baselines.fuzzy.policy"),
     "fuzzy_nominal": (_fuzzy, "baselines.fuzzy.policy"),
 }
@@ -219,6 +227,13 @@ BUILTIN: dict[str, PolicySpec] = {
         {"observation": "full"},
         ("crm_rigid", "crm_flexible"),
     ),
+    "lqr_dead_reckoning": PolicySpec(
+        "lqr_dead_reckoning",
+        "lqr_integral's gains with its integrators on dead-reckoned h and V (kinematic and linear airspeed "
+        "redundancies integrated from the episode's start; assumes healthy alpha, theta, q sensors and actuators)",
+        {"observation": "full"},
+        ("crm_rigid", "crm_flexible"),
+    ),
     "lqr_integral": PolicySpec(
         "lqr_integral",
         "LQR with integral action on the fault-free linearization, full state measured",
@@ -275,8 +290,9 @@ def policy_spec(name: str) -> PolicySpec:
 
         env_id = config["args"]["env"]
         vehicle = gym.make(env_id).unwrapped.vehicle.name
+        kind = "linear residual on lqr_integral" if config.get("residual") else "linear policy"
         return PolicySpec(
-            name, f"ARS linear residual on lqr_integral ({env_id})", dict(config["env_kwargs"]), (vehicle,),
+            name, f"ARS {kind} ({env_id})", dict(config["env_kwargs"]), (vehicle,),
             kind="rl", env_ids=(env_id,),
         )  # fmt: skip
     if name.endswith(".zip"):

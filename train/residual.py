@@ -24,7 +24,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["CriticWarmup", "ResidualAgent", "ResidualLaw", "ResidualVecEnv", "zero_last_layer"]
+__all__ = ["CriticWarmup", "DirectLaw", "ResidualAgent", "ResidualLaw", "ResidualVecEnv", "zero_last_layer"]
 
 #: Integral entries of the agent's observation: ``z / INTEGRAL_OBS_S``.
 INTEGRAL_OBS_S = 10.0
@@ -42,9 +42,22 @@ class ResidualLaw:
         Largest shift of the integrator's input, scaled units (1 = 1000 ft, 100 ft/s).
     input_bound : float
         Largest residual input, normalized action units.
+    innovations : bool
+        Append :meth:`innovation` (measured minus predicted ``[h, V]`` change) to the observation.
+    dead_reckoning : bool
+        Base law ``lqr_dead_reckoning`` (:class:`baselines.dead_reckoning.DeadReckoningLQR`, its
+        integrators on dead-reckoned h, V) instead of ``lqr_integral``.
     """
 
-    def __init__(self, env: gym.Env, ref_bound: float = 1.0, input_bound: float = 0.2) -> None:
+    def __init__(
+        self,
+        env: gym.Env,
+        ref_bound: float = 1.0,
+        input_bound: float = 0.2,
+        innovations: bool = False,
+        dead_reckoning: bool = False,
+    ) -> None:
+        from baselines.dead_reckoning import AnalyticRedundancy
         from baselines.lqr import LQRIntegralPolicy
 
         for name, value in (("ref_bound", ref_bound), ("input_bound", input_bound)):
@@ -63,30 +76,100 @@ class ResidualLaw:
         self.e_gain = reader.scales[self.e_index] * lqr.ty_inv
         self.dt = base.control_dt
         self.ref_bound, self.input_bound = float(ref_bound), float(input_bound)
-        self.n_obs = len(names) + len(self.e_index)
+        self.innovations, self.dead_reckoning = bool(innovations), bool(dead_reckoning)
+        if self.dead_reckoning and tuple(lqr.outputs) != ("h", "V"):
+            raise ValueError(f"dead_reckoning=True integrates h and V, this vehicle's outputs are {lqr.outputs}")
+        self.n_obs = len(names) + len(self.e_index) + (2 if self.innovations else 0)
         self.n_act = len(self.e_index) + self.kx.shape[0]
         self.z = np.zeros((0, len(self.e_index)))
+        self.redundancy = AnalyticRedundancy(env)
+        self._first = np.zeros((0, 2))
+        self._predicted = np.zeros((0, 2))
 
     def reset(self, n: int, rows: np.ndarray | None = None) -> None:
-        """Zero the integral of ``rows`` (all rows if ``None``) of a batch of ``n``."""
+        """Zero the integral (and the innovations) of ``rows`` (all rows if ``None``) of a batch of ``n``."""
         if self.z.shape[0] != n or rows is None:
             self.z = np.zeros((n, len(self.e_index)))
+            self._first = np.full((n, 2), np.nan)
+            self._predicted = np.zeros((n, 2))
         else:
             self.z[rows] = 0.0
+            self._first[rows] = np.nan
+            self._predicted[rows] = 0.0
 
     def observe(self, obs: np.ndarray, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
-        """The agent's observation of ``rows``: the env's, then ``z / 10 s``. ``(K, m) -> (K, m + 2)``."""
-        return np.concatenate([obs, self.z[rows] / INTEGRAL_OBS_S], axis=1).astype(np.float32)
+        """The agent's observation of ``rows``: the env's, ``z / 10 s``, then the innovations if enabled.
+
+        ``(K, m) -> (K, m + 2)``, or ``(K, m + 4)`` with :meth:`innovation`.
+        """
+        parts = [obs, self.z[rows] / INTEGRAL_OBS_S]
+        if self.innovations:
+            parts.append(self.innovation(obs, rows))
+        return np.concatenate(parts, axis=1).astype(np.float32)
+
+    def innovation(self, obs: np.ndarray, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """Measured minus predicted change of ``[h, V]`` since the episode's start, scaled (1000 ft, 100 ft/s).
+
+        The integrated analytic redundancies of :class:`baselines.dead_reckoning.AnalyticRedundancy`.
+        With healthy angle sensors and a gain ``f`` on a channel, the channel's innovation is
+        ``(f - 1)`` times its true change: exactly the integrator-input shift (``ref_bound * a_ref``)
+        that makes the loop settle on the TRUE reference, so a *linear* residual can undo the gain
+        (``dead_reckoning=True`` subtracts it in the base law itself: ``lqr_dead_reckoning``).
+        ``(K, m) -> (K, 2)``.
+        """
+        measured = self._scaled_state(obs)[:, self.redundancy.outputs]
+        first = self._first[rows]
+        unset = np.isnan(first[:, 0])
+        if unset.any():
+            first = np.where(unset[:, None], measured, first)
+            self._first[rows] = first
+        return measured - first - self._predicted[rows]
+
+    def _scaled_state(self, obs: np.ndarray) -> np.ndarray:
+        return np.asarray(obs, dtype=float)[:, self.x_index] * self.x_gain
 
     def act(self, obs: np.ndarray, residual: np.ndarray) -> np.ndarray:
         """The env action for the env observation ``obs`` and the agent's action; advances ``z``."""
         residual = np.clip(np.asarray(residual, dtype=float).reshape(obs.shape[0], self.n_act), -1.0, 1.0)
-        x = np.asarray(obs, dtype=float)[:, self.x_index] * self.x_gain
+        x = self._scaled_state(obs)
         e = np.asarray(obs, dtype=float)[:, self.e_index] * self.e_gain
         p = len(self.e_index)
-        u = -x @ self.kx.T - self.z @ self.ki.T + self.input_bound * residual[:, p:]
-        self.z = self.z + self.dt * (e - self.ref_bound * residual[:, :p])
-        return np.clip(u, -1.0, 1.0).astype(np.float32)
+        u = np.clip(-x @ self.kx.T - self.z @ self.ki.T + self.input_bound * residual[:, p:], -1.0, 1.0)
+        shift = self.ref_bound * residual[:, :p]
+        if self.innovations or self.dead_reckoning:
+            innovation = self.innovation(obs)  # also anchors rows whose first step this is
+            if self.dead_reckoning:
+                shift = shift + innovation
+            self._predicted = self._predicted + self.dt * self.redundancy.rates(x, u)
+        self.z = self.z + self.dt * (e - shift)
+        return u.astype(np.float32)
+
+
+class DirectLaw:
+    """No base law: the agent's action is the env's action (:class:`ResidualLaw`'s interface, for pure RL).
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        A single env of the training's id and kwargs.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        self.n_obs = int(np.prod(env.observation_space.shape))
+        self.n_act = int(np.prod(env.action_space.shape))
+        self.z = np.zeros((0, 0))
+
+    def reset(self, n: int, rows: np.ndarray | None = None) -> None:
+        """Size the (empty) law state to a batch of ``n``."""
+        self.z = np.zeros((n, 0))
+
+    def observe(self, obs: np.ndarray, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """The env's observation, ``(K, m) -> (K, m)``."""
+        return np.asarray(obs, dtype=np.float32)
+
+    def act(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
+        """The agent's action clipped to ``[-1, 1]``, ``(K, n_act)``."""
+        return np.clip(np.asarray(action, dtype=float).reshape(obs.shape[0], self.n_act), -1.0, 1.0).astype(np.float32)
 
 
 def _vec_env_wrapper() -> type:

@@ -320,7 +320,7 @@ def _cell(config: dict[str, Any]) -> tuple[str, str, str]:
     algo = config["args"]["algo"] + (" residual" if config.get("residual") else "")
     if config["args"]["algo"] == "ars":
         a = config["args"]
-        detail = f"linear, {a['directions']} dirs x {a['episodes']} eps, bounds {config['residual']}"
+        detail = f"linear, {a['directions']} dirs x {a['episodes']} eps, law {config.get('law') or config['residual']}"
     else:
         detail = str(config.get("hyperparams", {}).get("policy_kwargs", ""))
     return kw.get("reward", "tracking"), f"full, last input, {rates}{action}", f"{algo}: {detail}"

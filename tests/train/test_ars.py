@@ -79,3 +79,29 @@ def test_a_zero_policy_file_flies_as_lqr_integral_through_the_leaderboard_loader
 def test_bad_arguments_raise(kwargs, match):
     with pytest.raises(ValueError, match=match):
         ARSArgs(**{"directions": 8, "top": 4, **kwargs})
+
+
+def test_a_pure_policy_holds_trim_at_zero_and_saves_its_law(tmp_path, monkeypatch):
+    import train.ars as ars
+    from train.residual import DirectLaw
+
+    monkeypatch.setattr(ars, "_episode_s", lambda env_id: 2.0)
+    out = train(_small(tmp_path, base="none"))
+    config = json.loads((out / "config.json").read_text())
+    assert config["residual"] is None and config["law"] == {"base": "none"}
+    env = gym.make(ID, **KWARGS)
+    agent = load_policy(out / "policy.npz", env)
+    assert isinstance(agent.law, DirectLaw)
+    obs, _ = env.reset(seed=0)
+    zero = LinearResidual(np.zeros_like(agent.model.weights), agent.model.mean, agent.model.std)
+    np.testing.assert_array_equal(ars.ResidualAgent(zero, agent.law, lambda o: o).predict(obs)[0], [0.0, 0.0])
+    assert "linear policy" in policy_spec(str(out / "policy.npz")).description
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [({"base": "pid"}, "base='pid' is not allowed"), ({"base": "none", "innovations": True}, "innovations=True")],
+)
+def test_bad_law_arguments_raise(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ARSArgs(**kwargs)

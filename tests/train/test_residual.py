@@ -124,3 +124,25 @@ def test_recurrent_ppo_trains_and_flies_through_the_zoo_loader(tmp_path, monkeyp
     np.testing.assert_array_equal(second, expected_second)
     assert not np.array_equal(second, first)  # the carried state changes the action: the test can tell
     np.testing.assert_array_equal(again, first)  # and a start resets it
+
+
+def test_the_innovation_is_the_gain_offset_of_the_altitude_and_a_zero_residual_is_lqr_dead_reckoning():
+    from baselines.dead_reckoning import DeadReckoningLQR
+
+    env_id = "HypersonicSensorFault-v0"
+    env, twin = gym.make(env_id, **KWARGS), gym.make(env_id, **KWARGS)  # default: h, V gains 0.5
+    law = ResidualLaw(env, innovations=True, dead_reckoning=True)
+    law.reset(1)
+    base, trim = DeadReckoningLQR(twin), env.unwrapped.trim_point.x
+    obs, _ = env.reset(seed=0)
+    twin_obs, _ = twin.reset(seed=0)
+    for step in range(1200):
+        innovation = law.observe(obs[None])[0, -2:]
+        action = law.act(obs[None], np.zeros((1, 4)))[0]
+        np.testing.assert_array_equal(action, base.predict(twin_obs, episode_start=np.array([step == 0]))[0])
+        obs, _, terminated, _, info = env.step(action)
+        twin_obs, *_ = twin.step(action)
+        assert not terminated
+    true_dh = (info["state"][0] - trim[0]) / 1000.0
+    assert abs(true_dh) > 0.1 and innovation[0] == pytest.approx(-0.5 * true_dh, rel=0.05)  # (f - 1) dh
+    assert law.n_obs == len(env.unwrapped.observation_names) + 4

@@ -1,0 +1,113 @@
+r"""LQR whose integrators act on dead-reckoned altitude and airspeed: sensor gains and biases on h, V leave no offset.
+
+What it measures: the full state (``observation="full"``), and its own applied actions.
+
+``lqr_integral`` integrates the *measured* tracking error, so a gain ``f`` on the altitude
+sensor makes the loop settle at ``f (h - h*) = dh_ref``: a true offset of ``(1/f - 1) dh_ref``
+(seed 000's ``F``, eq. (8); 1000 ft for ``f = 0.5`` and a 1000 ft command). This law keeps the
+LQR's gains and its proportional action on the measurements, and feeds its integrators the error of
+*dead-reckoned* outputs instead: each channel's measurement at the episode's start plus the
+integral of its rate predicted by an analytic redundancy of the model (:class:`AnalyticRedundancy`):
+
+* kinematics, ``h_dot = V sin(theta - alpha)``, from the measured pitch and angle of attack
+  (the V deviation, under 2 % of V_trim, is neglected);
+* the airspeed row of the scaled linearization, ``V_dot = a_V . x + b_V . u``, from the measured
+  state and the applied input.
+
+Written as the integrator's input, ``e_meas - nu`` with the *innovation* ``nu`` = measured minus
+dead-reckoned change: with healthy angle sensors and a gain ``f`` on a channel, ``nu = (f - 1)``
+times its true change, and a bias ``b`` gives ``nu = b``; either way the loop settles on the TRUE
+reference. Nothing is tuned: the correction's weight is 1 by this derivation.
+
+The same redundancies, windowed and as ratios, drive :class:`baselines.active.SensorGainEstimatingLQR`.
+
+Assumptions, and what it cannot do: a bias present from the episode's start is taken for the
+initial altitude (the dead reckoning starts from the first measurement); the alpha, theta, q
+sensors and the actuators are healthy
+(a gain on every channel, seed 001's sensor fault, distorts the predicted rates); the linear V
+redundancy drifts away from trim, an error the V integrator then holds (``nu`` integrates the
+model's error), so tracking without faults is slightly worse than ``lqr_integral``'s.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from baselines.lqr import LQRIntegralPolicy
+from baselines.observer_ftc import ScaledPlant
+
+__all__ = ["AnalyticRedundancy", "DeadReckoningLQR"]
+
+
+class AnalyticRedundancy:
+    """Predicted rates of the scaled altitude and airspeed from the rest of the state (module docstring).
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        The env whose linearization and trim define the redundancies.
+
+    Attributes
+    ----------
+    outputs : list of int
+        Indices of ``h`` and ``V`` in the vehicle's state (and in the LQR's scaled state).
+    """
+
+    def __init__(self, env: Any) -> None:
+        base = env.unwrapped
+        states = base.vehicle.state_names
+        plant = ScaledPlant.from_env(env)
+        trim = base.trim_point.x
+        self.outputs = [states.index("h"), states.index("V")]
+        ih, iv = self.outputs
+        self._theta, self._alpha = states.index("theta"), states.index("alpha")
+        self._v_trim = trim[iv] / plant.Tx[ih, ih]  # V_trim in scaled altitude units per s
+        self._gamma_trim = trim[self._theta] - trim[self._alpha]
+        self._angle_scale = plant.Tx[self._theta, self._theta]  # rad per scaled angle unit
+        self._a_v, self._b_v = plant.A[iv], plant.B[iv]
+
+    def rates(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Predicted ``[h_dot, V_dot]``, scaled units per s, ``(K, n), (K, m) -> (K, 2)``.
+
+        ``x`` is the scaled state deviation (:class:`~baselines.observer_ftc.ScaledPlant`), ``u``
+        the normalized applied input.
+        """
+        x, u = np.atleast_2d(x), np.atleast_2d(u)
+        gamma = self._gamma_trim + self._angle_scale * (x[:, self._theta] - x[:, self._alpha])
+        return np.stack([self._v_trim * np.sin(gamma), x @ self._a_v + u @ self._b_v], axis=1)
+
+
+class DeadReckoningLQR(LQRIntegralPolicy):
+    """``lqr_integral``'s gains, its integrators on dead-reckoned h and V (module docstring).
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        Full observation (``observation="full"``).
+    name : str
+        Leaderboard name.
+    """
+
+    def __init__(self, env: Any, name: str = "lqr_dead_reckoning") -> None:
+        super().__init__(env, name=name)
+        if tuple(self.outputs) != ("h", "V"):
+            raise ValueError(f"DeadReckoningLQR integrates h and V, this vehicle's outputs are {self.outputs}")
+        self.redundancy = AnalyticRedundancy(env)
+
+    def _initial_state(self) -> dict[str, Any]:
+        return {"integral": np.zeros(self._p), "first": None, "predicted": np.zeros(2)}
+
+    def _act(self, observation: np.ndarray, state: dict[str, Any]):
+        x = self.reader.measured(observation, self.states) * self.tx_inv
+        error = self.reader.read(observation, tuple(f"err_{c}" for c in self.outputs)) * self.ty_inv
+        measured = x[self.redundancy.outputs]
+        first = measured if state["first"] is None else state["first"]
+        innovation = measured - first - state["predicted"]
+        u = np.clip(-self.kx @ x - self.ki @ state["integral"], -1.0, 1.0)
+        return u, {
+            "integral": state["integral"] + self._dt * (error - innovation),
+            "first": first,
+            "predicted": state["predicted"] + self._dt * self.redundancy.rates(x, u)[0],
+        }
