@@ -216,7 +216,8 @@ def ship(runs: list[Path], name: str, workers: int = 1, records: dict[str, Any] 
     chosen = selection(shipped)
     env_id, algo = config["args"]["env"], config["args"]["algo"]
     residual = config.get("residual")
-    kind = f"residual {algo.upper()} on lqr_integral" if residual else algo.upper()
+    base = (config.get("law") or {}).get("base", "lqr_integral")
+    kind = f"residual {algo.upper()} on {base}" if residual else algo.upper()
     import gymnasium as gym
 
     import hv_envs  # noqa: F401

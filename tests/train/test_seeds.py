@@ -33,9 +33,12 @@ def test_campaign_trains_three_seeds_of_each_shipped_recipe_on_every_id():
     names = {j.name for j in JOBS}
     assert len(names) == len(JOBS)
     for short in SHORT.values():
-        for kind in ("ppo", "ars_residual"):
+        for kind in ("ppo", "ars_residual", "ars_linear", "sac", "td3"):
             assert {f"{kind}_{short}_s{s}" for s in SEEDS} <= names
-    assert all(j.residual == ("residual" in j.name or j.algo == "ars") for j in JOBS)
+        if "sensor" in short:
+            assert {f"ars_residual_dr_{short}_s{s}" for s in SEEDS} <= names
+    assert all(j.residual == ("residual" in j.name or (j.algo == "ars" and "--base" not in j.extra)) for j in JOBS)
+    assert all("--base" in j.extra and "none" in j.extra for j in JOBS if j.name.startswith("ars_linear"))
 
 
 def _fake_run(tmp_path, seed, score):
