@@ -172,6 +172,9 @@ def _other_jobs() -> list[Job]:
         job = f"ablation_ars_innovations{name}_rigid_sensor_s0"
         jobs.append(Job(job, "ars", "HypersonicSensorFault-v0", 0, ARS_ITERATIONS, residual=True,
                         extra=("--innovations", *extra)))  # fmt: skip
+    # pure ARS with the residual's smaller steps (the shipped recipe takes 0.05)
+    small = ("--base", "none", "--noise", "0.02", "--step-size", "0.02", "--validate-every", "20")
+    jobs.append(Job("ablation_ars_linear_step002_rigid_actuator_s0", "ars", env, 0, ARS_LINEAR_ITERATIONS, extra=small))
     for name, extra in ARS_ABLATION.items():
         jobs.append(Job(name, "ars", env, 0, 100, residual=True, extra=extra))
     # the first ARS recipe (ref_bound 0.3) on every id

@@ -262,6 +262,10 @@ def rewrite_card(name: str) -> Path:
     return ZOO_DIR / name / "README.md"
 
 
+def _pure_ars(card: dict[str, Any]) -> bool:
+    return card["algo"] == "ars" and not card["residual"]
+
+
 def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
     s = card["summary"]
     lqr = s["lqr_integral"]
@@ -271,7 +275,8 @@ def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
         card["description"] + ".",
         "",
         f"- algorithm: {_ALGO_SOURCE.get(card['algo'], card['algo'] + ' (stable-baselines3)')}"
-        + (f", residual law bounds {card['residual']}" if card["residual"] else ""),
+        + (f", residual law {card['residual']}" if card["residual"] else "")
+        + (", no base law (M = 0 holds trim; the env's own observation scaling)" if _pure_ars(card) else ""),
         f"- env kwargs: `{json.dumps(card['env_kwargs'])}`",
         f"- training: `python -m train.campaign` ({len(runs)} seeds); shipped seed {card['seed']}: "
         f"{card['run_timesteps']} steps in {(card['wall_time_s'] or 0) / 60:.1f} min "

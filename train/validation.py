@@ -36,7 +36,12 @@ __all__ = [
 
 #: Validation scenarios per fault target (disjoint from every leaderboard scenario).
 VALIDATION_SETS: dict[str, tuple[str, ...]] = {
-    "sensor": ("validation_nominal", "validation_sensor_gain", "validation_sensor_bias_h"),
+    "sensor": (
+        "validation_nominal",
+        "validation_sensor_gain",
+        "validation_sensor_bias_h",
+        "validation_sensor_gain_all",
+    ),
     "actuator": ("validation_nominal", "validation_actuator_gain"),
 }
 #: Seeds of the validation episodes (the leaderboard flies 0-2).

@@ -453,6 +453,14 @@ def _validation() -> list[Scenario]:
             command=HELD_OUT_COMMAND,
         ),
         Scenario(
+            "validation_sensor_gain_all",
+            "Validation: every measured channel's gain drawn in [0.5, 0.95] (seed 001's sensor fault, inside "
+            "its bounds), a climb or descent of 800-1200 ft and 80-120 ft/s",
+            "validation",
+            faults=(_sensor("all", "gain", bounds=(0.5, 0.95)),),
+            command=HELD_OUT_COMMAND,
+        ),
+        Scenario(
             "validation_actuator_gain",
             "Validation: Phi and elevator effectiveness drawn in [0.6, 0.64] (about zero)",
             "validation",
