@@ -23,8 +23,9 @@ The same redundancies, windowed and as ratios, drive :class:`baselines.active.Se
 
 Assumptions, and what it cannot do: a bias present from the episode's start is taken for the
 initial altitude (the dead reckoning starts from the first measurement); the alpha, theta, q
-sensors and the actuators are healthy
-(a gain on every channel, seed 001's sensor fault, distorts the predicted rates); the linear V
+sensors and the actuators are healthy: a gain on every channel (seed 001's sensor fault)
+distorts the predicted rates, and a drifting alpha sensor is read as a climb the integrators
+fight until the vehicle departs (``sensor_drift_alpha_medium`` on the leaderboard); the linear V
 redundancy drifts away from trim, an error the V integrator then holds (``nu`` integrates the
 model's error), so tracking without faults is slightly worse than ``lqr_integral``'s.
 """

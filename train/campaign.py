@@ -127,9 +127,9 @@ OFF_POLICY_STEPS = 200_000
 
 
 def _off_policy_jobs() -> list[Job]:
+    """Seed 0 on every id (ablation rows; at this budget they depart on most test episodes)."""
     return [
-        Job(f"{algo}_{short}_s{seed}", algo, env, seed, OFF_POLICY_STEPS, eval_freq=25_000)
-        for seed in SEEDS
+        Job(f"{algo}_{short}_s0", algo, env, 0, OFF_POLICY_STEPS, eval_freq=25_000)
         for env, short in SHORT.items()
         for algo in ("td3", "sac")
     ]

@@ -280,7 +280,7 @@ def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
         f"- env kwargs: `{json.dumps(card['env_kwargs'])}`",
         f"- training: `python -m train.campaign` ({len(runs)} seeds); shipped seed {card['seed']}: "
         f"{card['run_timesteps']} steps in {(card['wall_time_s'] or 0) / 60:.1f} min "
-        f"({(card['env_steps_per_s'] or 0):.0f} env-steps/s, 2 cores shared by two trainings)",
+        f"({(card['env_steps_per_s'] or 0):.0f} env-steps/s, 2 cores shared with the campaign's other runs)",
         f"- checkpoint rule: {card['selection']}; the validation scenarios ({', '.join(sorted(k.split('/')[1] for k in s['validation'][s['shipped']] if k.startswith('score/')))}) are not flown by the leaderboard",  # noqa: E501
         f"- git revision at training: {card['git_revision']}",
         "- learning curves of every seed: `learning_curve.png`",

@@ -33,8 +33,9 @@ def test_campaign_trains_three_seeds_of_each_shipped_recipe_on_every_id():
     names = {j.name for j in JOBS}
     assert len(names) == len(JOBS)
     for short in SHORT.values():
-        for kind in ("ppo", "ars_residual", "ars_linear", "sac", "td3"):
+        for kind in ("ppo", "ars_residual", "ars_linear"):
             assert {f"{kind}_{short}_s{s}" for s in SEEDS} <= names
+        assert {f"sac_{short}_s0", f"td3_{short}_s0"} <= names
         if "sensor" in short:
             assert {f"ars_residual_dr_{short}_s{s}" for s in SEEDS} <= names
     assert all(j.residual == ("residual" in j.name or (j.algo == "ars" and "--base" not in j.extra)) for j in JOBS)
