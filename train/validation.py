@@ -57,8 +57,20 @@ def target_of(env_id: str) -> str:
 
 
 def append_row(path: Path, row: dict[str, Any]) -> None:
-    """Append ``row`` to a CSV file (header on the first row)."""
+    """Append ``row`` to a CSV file (header on the first row).
+
+    Raises
+    ------
+    ValueError
+        If the file's header names other columns (e.g. a run resumed after its validation set
+        changed): appending would shift the columns under the header.
+    """
     new = not path.is_file()
+    if not new:
+        with path.open(newline="") as handle:
+            header = next(csv.reader(handle), [])
+        if header != list(row):
+            raise ValueError(f"{path} has columns {header}, this row has {list(row)}: start a new run directory")
     with path.open("a", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=list(row))
         if new:

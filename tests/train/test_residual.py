@@ -146,3 +146,13 @@ def test_the_innovation_is_the_gain_offset_of_the_altitude_and_a_zero_residual_i
     true_dh = (info["state"][0] - trim[0]) / 1000.0
     assert abs(true_dh) > 0.1 and innovation[0] == pytest.approx(-0.5 * true_dh, rel=0.05)  # (f - 1) dh
     assert law.n_obs == len(env.unwrapped.observation_names) + 4
+
+
+def test_a_validation_log_refuses_rows_of_other_columns(tmp_path):
+    from train.validation import append_row
+
+    append_row(tmp_path / "v.csv", {"timesteps": 0, "score": 1.0})
+    append_row(tmp_path / "v.csv", {"timesteps": 1, "score": 0.5})
+    with pytest.raises(ValueError, match="start a new run directory"):
+        append_row(tmp_path / "v.csv", {"timesteps": 2, "score/new": 0.1, "score": 0.4})
+    assert len((tmp_path / "v.csv").read_text().splitlines()) == 3
