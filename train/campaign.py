@@ -184,7 +184,7 @@ def _other_jobs() -> list[Job]:
         )
     jobs.append(Job("ablation_ppo_incremental", "ppo", env, 0, 500_000, env_kwargs={"action_mode": "incremental"}))
     jobs += [
-        Job("recurrent_ppo_rigid_sensor_s0", "recurrent_ppo", "HypersonicSensorFault-v0", 0, 500_000),
+        Job("recurrent_ppo_rigid_sensor_s0", "recurrent_ppo", "HypersonicSensorFault-v0", 0, 1_000_000),
     ]
     return jobs
 
