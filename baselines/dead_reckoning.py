@@ -39,7 +39,7 @@ import numpy as np
 from baselines.lqr import LQRIntegralPolicy
 from baselines.observer_ftc import ScaledPlant
 
-__all__ = ["AnalyticRedundancy", "DeadReckoningLQR"]
+__all__ = ["AnalyticRedundancy", "DeadReckoner", "DeadReckoningLQR", "require_h_v"]
 
 
 class AnalyticRedundancy:
@@ -80,6 +80,54 @@ class AnalyticRedundancy:
         return np.stack([self._v_trim * np.sin(gamma), x @ self._a_v + u @ self._b_v], axis=1)
 
 
+def require_h_v(outputs: tuple[str, ...], who: str) -> None:
+    """Raise unless the integrated outputs are ``("h", "V")``, the channels the redundancies predict."""
+    if tuple(outputs) != ("h", "V"):
+        raise ValueError(f"{who} integrates h and V, this vehicle's outputs are {tuple(outputs)}")
+
+
+class DeadReckoner:
+    """Innovations of ``N`` rows: measured ``[h, V]`` minus the first measurement plus the integrated prediction.
+
+    Parameters
+    ----------
+    redundancy : AnalyticRedundancy
+        The predicted rates.
+    dt : float, s
+        Integration step (the control period).
+    """
+
+    def __init__(self, redundancy: AnalyticRedundancy, dt: float) -> None:
+        self.redundancy = redundancy
+        self.dt = float(dt)
+        self.first = np.zeros((0, 2))
+        self.predicted = np.zeros((0, 2))
+
+    def reset(self, n: int, rows: np.ndarray | None = None) -> None:
+        """Restart the dead reckoning of ``rows`` (all rows if ``None``) of a batch of ``n``."""
+        if self.first.shape[0] != n or rows is None:
+            self.first, self.predicted = np.full((n, 2), np.nan), np.zeros((n, 2))
+        else:
+            self.first[rows], self.predicted[rows] = np.nan, 0.0
+
+    def innovation(self, x: np.ndarray, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """``(K, n) -> (K, 2)`` for the scaled states ``x`` of ``rows``; a row's first call anchors it."""
+        measured = x[:, self.redundancy.outputs]
+        first = self.first[rows]
+        unset = np.isnan(first[:, 0])
+        if unset.any():
+            first = np.where(unset[:, None], measured, first)
+            self.first[rows] = first
+        return measured - first - self.predicted[rows]
+
+    def advance(self, x: np.ndarray, u: np.ndarray) -> None:
+        """Integrate every row's predicted rates over one step with its scaled state ``x`` and input ``u``."""
+        unset = np.isnan(self.first[:, 0])  # a row not yet observed is anchored before it moves
+        if unset.any():
+            self.first[unset] = x[unset][:, self.redundancy.outputs]
+        self.predicted = self.predicted + self.dt * self.redundancy.rates(x, u)
+
+
 class DeadReckoningLQR(LQRIntegralPolicy):
     """``lqr_integral``'s gains, its integrators on dead-reckoned h and V (module docstring).
 
@@ -93,22 +141,18 @@ class DeadReckoningLQR(LQRIntegralPolicy):
 
     def __init__(self, env: Any, name: str = "lqr_dead_reckoning") -> None:
         super().__init__(env, name=name)
-        if tuple(self.outputs) != ("h", "V"):
-            raise ValueError(f"DeadReckoningLQR integrates h and V, this vehicle's outputs are {self.outputs}")
+        require_h_v(self.outputs, "DeadReckoningLQR")
         self.redundancy = AnalyticRedundancy(env)
 
     def _initial_state(self) -> dict[str, Any]:
-        return {"integral": np.zeros(self._p), "first": None, "predicted": np.zeros(2)}
+        reckoner = DeadReckoner(self.redundancy, self._dt)
+        reckoner.reset(1)
+        return {"integral": np.zeros(self._p), "reckoner": reckoner}
 
     def _act(self, observation: np.ndarray, state: dict[str, Any]):
-        x = self.reader.measured(observation, self.states) * self.tx_inv
+        x = (self.reader.measured(observation, self.states) * self.tx_inv)[None]
         error = self.reader.read(observation, tuple(f"err_{c}" for c in self.outputs)) * self.ty_inv
-        measured = x[self.redundancy.outputs]
-        first = measured if state["first"] is None else state["first"]
-        innovation = measured - first - state["predicted"]
-        u = np.clip(-self.kx @ x - self.ki @ state["integral"], -1.0, 1.0)
-        return u, {
-            "integral": state["integral"] + self._dt * (error - innovation),
-            "first": first,
-            "predicted": state["predicted"] + self._dt * self.redundancy.rates(x, u)[0],
-        }
+        innovation = state["reckoner"].innovation(x)[0]
+        u = np.clip(-self.kx @ x[0] - self.ki @ state["integral"], -1.0, 1.0)
+        state["reckoner"].advance(x, u[None])
+        return u, {"integral": state["integral"] + self._dt * (error - innovation), "reckoner": state["reckoner"]}

@@ -85,8 +85,8 @@ def _main_jobs() -> list[Job]:
 
 
 #: Pure ARS: a linear policy on the env's observation from M = 0 (trim hold), no base law. Larger
-#: steps than the residual's (0.005 moved a policy too little in 150 iterations; noise and step
-#: 0.02 stalled at 5.0, 0.05 reached 0.036 on validation; rigid actuator id, seed 0, validation only).
+#: steps than the residual's 0.005: at 0.02 (noise and step) validation stalled at 5.0, at 0.05 it
+#: reached 0.034 (rigid actuator id, seed 0; chosen on validation only).
 ARS_LINEAR = ("--base", "none", "--noise", "0.05", "--step-size", "0.05", "--validate-every", "10")
 ARS_LINEAR_ITERATIONS = 400
 

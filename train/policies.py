@@ -290,7 +290,8 @@ def policy_spec(name: str) -> PolicySpec:
 
         env_id = config["args"]["env"]
         vehicle = gym.make(env_id).unwrapped.vehicle.name
-        kind = "linear residual on lqr_integral" if config.get("residual") else "linear policy"
+        base = (config.get("law") or {}).get("base", "lqr_integral")
+        kind = f"linear residual on {base}" if config.get("residual") else "linear policy"
         return PolicySpec(
             name, f"ARS {kind} ({env_id})", dict(config["env_kwargs"]), (vehicle,),
             kind="rl", env_ids=(env_id,),

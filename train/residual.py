@@ -57,7 +57,7 @@ class ResidualLaw:
         innovations: bool = False,
         dead_reckoning: bool = False,
     ) -> None:
-        from baselines.dead_reckoning import AnalyticRedundancy
+        from baselines.dead_reckoning import AnalyticRedundancy, DeadReckoner, require_h_v
         from baselines.lqr import LQRIntegralPolicy
 
         for name, value in (("ref_bound", ref_bound), ("input_bound", input_bound)):
@@ -77,25 +77,20 @@ class ResidualLaw:
         self.dt = base.control_dt
         self.ref_bound, self.input_bound = float(ref_bound), float(input_bound)
         self.innovations, self.dead_reckoning = bool(innovations), bool(dead_reckoning)
-        if self.dead_reckoning and tuple(lqr.outputs) != ("h", "V"):
-            raise ValueError(f"dead_reckoning=True integrates h and V, this vehicle's outputs are {lqr.outputs}")
+        if self.innovations or self.dead_reckoning:
+            require_h_v(lqr.outputs, "the residual law with innovations or dead_reckoning")
         self.n_obs = len(names) + len(self.e_index) + (2 if self.innovations else 0)
         self.n_act = len(self.e_index) + self.kx.shape[0]
         self.z = np.zeros((0, len(self.e_index)))
-        self.redundancy = AnalyticRedundancy(env)
-        self._first = np.zeros((0, 2))
-        self._predicted = np.zeros((0, 2))
+        self.reckoner = DeadReckoner(AnalyticRedundancy(env), self.dt)
 
     def reset(self, n: int, rows: np.ndarray | None = None) -> None:
         """Zero the integral (and the innovations) of ``rows`` (all rows if ``None``) of a batch of ``n``."""
         if self.z.shape[0] != n or rows is None:
             self.z = np.zeros((n, len(self.e_index)))
-            self._first = np.full((n, 2), np.nan)
-            self._predicted = np.zeros((n, 2))
         else:
             self.z[rows] = 0.0
-            self._first[rows] = np.nan
-            self._predicted[rows] = 0.0
+        self.reckoner.reset(n, rows)
 
     def observe(self, obs: np.ndarray, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
         """The agent's observation of ``rows``: the env's, ``z / 10 s``, then the innovations if enabled.
@@ -117,13 +112,7 @@ class ResidualLaw:
         (``dead_reckoning=True`` subtracts it in the base law itself: ``lqr_dead_reckoning``).
         ``(K, m) -> (K, 2)``.
         """
-        measured = self._scaled_state(obs)[:, self.redundancy.outputs]
-        first = self._first[rows]
-        unset = np.isnan(first[:, 0])
-        if unset.any():
-            first = np.where(unset[:, None], measured, first)
-            self._first[rows] = first
-        return measured - first - self._predicted[rows]
+        return self.reckoner.innovation(self._scaled_state(obs), rows)
 
     def _scaled_state(self, obs: np.ndarray) -> np.ndarray:
         return np.asarray(obs, dtype=float)[:, self.x_index] * self.x_gain
@@ -136,11 +125,10 @@ class ResidualLaw:
         p = len(self.e_index)
         u = np.clip(-x @ self.kx.T - self.z @ self.ki.T + self.input_bound * residual[:, p:], -1.0, 1.0)
         shift = self.ref_bound * residual[:, :p]
+        if self.dead_reckoning:
+            shift = shift + self.reckoner.innovation(x)
         if self.innovations or self.dead_reckoning:
-            innovation = self.innovation(obs)  # also anchors rows whose first step this is
-            if self.dead_reckoning:
-                shift = shift + innovation
-            self._predicted = self._predicted + self.dt * self.redundancy.rates(x, u)
+            self.reckoner.advance(x, u)
         self.z = self.z + self.dt * (e - shift)
         return u.astype(np.float32)
 

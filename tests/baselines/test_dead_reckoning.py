@@ -7,6 +7,7 @@ import pytest
 import hv_envs  # noqa: F401
 from baselines.dead_reckoning import AnalyticRedundancy, DeadReckoningLQR
 from baselines.lqr import LQRIntegralPolicy
+from baselines.observer_ftc import ScaledPlant
 from hv_envs.faults.scenarios import Scenario
 from hv_envs.faults.spec import FaultSpec
 from hv_envs.metrics import episode_metrics
@@ -36,11 +37,25 @@ def test_without_faults_it_flies_about_as_lqr_integral():
     assert _score(env, DeadReckoningLQR(env)) < 1.1 * _score(env, LQRIntegralPolicy(env))
 
 
-def test_the_kinematic_rate_is_the_true_climb_rate_at_trim_and_off_it():
-    env = gym.make("HypersonicSensorFault-v0", observation="full", scenario="nominal")
-    redundancy = AnalyticRedundancy(env)
-    n = len(env.unwrapped.vehicle.state_names)
-    np.testing.assert_allclose(redundancy.rates(np.zeros(n), np.zeros(2)), [[0.0, 0.0]], atol=1e-9)
-    x = np.zeros(n)
-    x[redundancy._theta] = 0.01  # a scaled pitch-up: climbs at V sin(gamma)
-    assert redundancy.rates(x, np.zeros(2))[0, 0] > 0
+def test_the_predicted_rates_match_the_true_rates_of_a_climbing_flight():
+    env = gym.make("HypersonicSensorFault-v0", observation="full", scenario="nominal")  # climbs 1000 ft
+    lqr, redundancy = LQRIntegralPolicy(env), AnalyticRedundancy(env)
+    tx = np.diag(ScaledPlant.from_env(env).Tx)
+    ih, iv = redundancy.outputs
+    obs, info = env.reset(seed=0)
+    errors, rates = [], []
+    for step in range(600):
+        u, _ = lqr.predict(obs, episode_start=np.array([step == 0]))
+        x = lqr.reader.measured(obs, lqr.states) * lqr.tx_inv  # healthy sensors: the true scaled state
+        predicted = redundancy.rates(x, u)[0] * tx[[ih, iv]]  # ft/s, ft/s^2
+        before = info["state"][[ih, iv]]
+        obs, _, terminated, _, info = env.step(u)
+        true = (info["state"][[ih, iv]] - before) / env.unwrapped.control_dt  # over the step, held input
+        errors.append(np.abs(predicted - true))
+        rates.append(np.abs(true))
+        assert not terminated
+    errors, rates = np.array(errors), np.array(rates)
+    assert rates[:, 0].max() > 5.0  # it does climb (ft/s)
+    # measured: 0.7 % of the largest climb rate (38 ft/s), 1.2 % of the largest V_dot (3.8 ft/s^2)
+    assert errors[:, 0].max() < 0.02 * rates[:, 0].max()
+    assert errors[:, 1].max() < 0.05 * rates[:, 1].max()
