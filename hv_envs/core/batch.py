@@ -26,11 +26,13 @@ from hv_envs.core.episode import EpisodePlan, EpisodeSampler, check_options, res
 from hv_envs.core.faults import N_FLOAT, N_INT, FaultFloat, FaultInt
 from hv_envs.core.kernel import CfgFloat, CfgInt, RowFloat, RowInt, draw_rows, observe_rows, step_rows, step_rows_serial
 from hv_envs.faults import Scenario
+from hv_envs.models.kernels import get_num_threads, set_num_threads
 
 __all__ = ["BatchCore"]
 
 _REWARD_KEYS = tuple(term.key for term in RewardTerm)
 _REASONS = tuple(d.reason for d in Departure)
+_REASON_ARRAY = np.asarray(_REASONS, dtype=object)
 _PLAN_CACHE_SIZE = 256
 _FAULT_INFO_COLUMNS = [FaultFloat.ONSET, FaultFloat.SEVERITY, FaultFloat.VALUE]
 
@@ -92,6 +94,8 @@ class BatchCore:
         Observations (a departed row keeps its last finite one).
     reward : ndarray, shape (N,)
     terms : ndarray, shape (N, len(RewardTerm))
+    ended : ndarray, shape (N, 2), bool
+        (terminated, truncated) of each row's last step.
     ints, floats : ndarray
         Row state with columns :class:`~hv_envs.core.kernel.RowInt` / ``RowFloat``.
     plans : list of EpisodePlan
@@ -121,6 +125,7 @@ class BatchCore:
         self.actions = np.zeros((n, len(vehicle.input_names)))
         self.keys = np.zeros(n, dtype=np.uint64)
         self.live = np.ones(n, dtype=np.bool_)
+        self.ended = np.zeros((n, 2), dtype=np.bool_)
         self._fi = np.zeros((n, 0, N_INT), dtype=np.int64)
         self._ff = np.zeros((n, 0, N_FLOAT))
         self._labels = np.full((3, n, 0), "", dtype=object)  # target, channel, kind per slot
@@ -131,6 +136,7 @@ class BatchCore:
         self.plans: list[EpisodePlan | None] = [None] * n
         self._plan_cache: dict[Scenario, EpisodePlan] = {}
         self._base_plan: EpisodePlan | None = None
+        self._static_faults: dict[str, np.ndarray] | None = None
         measured = config.layout.measured_states
         self._measured_slice = slice(measured[0], measured[-1] + 1)
 
@@ -223,6 +229,7 @@ class BatchCore:
         self.reward[rows] = 0.0
         self.terms[rows] = 0.0
         draw_rows(rows, self._fi, self._ff, self.keys)
+        self._static_faults = None
         observe_rows(
             rows, self.x, self.floats, self.measured, self.obs, self._fi, self._ff, self.keys, self._ci, self._cf,
             self._x_trim, self._inv_scales,
@@ -230,28 +237,29 @@ class BatchCore:
 
     # ----------------------------------------------------------------------------- step
 
-    def step(self) -> None:
-        """Advance every row with ``live`` set by one control period with ``actions``."""
-        kernel = step_rows if self._parallel else step_rows_serial
-        kernel(
+    def step(self, threads: int = 1) -> None:
+        """Advance every row with ``live`` set by one control period with ``actions``.
+
+        ``ended`` then holds each stepped row's (terminated, truncated); ``threads`` is the
+        parallel kernel's thread count (ignored by the serial one).
+        """
+        args = (
             self.live, self.actions, self.x, self.ints, self.floats, self.measured, self.obs, self.reward, self.terms,
-            self._fi, self._ff, self.keys, self._sched_t, self._sched_lv, self._pf, self._dist, self._ci, self._cf,
-            self._packed, self._lin_a, self._lin_b, self._etd, self._x_trim, self._u_trim, self._inv_scales,
+            self.ended, self._fi, self._ff, self.keys, self._sched_t, self._sched_lv, self._pf, self._dist, self._ci,
+            self._cf, self._packed, self._lin_a, self._lin_b, self._etd, self._x_trim, self._u_trim, self._inv_scales,
         )  # fmt: skip
-
-    @property
-    def departed(self) -> np.ndarray:
-        """(N,) bool: the last step ended outside the envelope."""
-        return self.ints[:, RowInt.DEPARTURE] > 0
-
-    @property
-    def timed_out(self) -> np.ndarray:
-        """(N,) bool: the episode has reached its length (truncation)."""
-        return self.ints[:, RowInt.STEPS] >= self.ints[:, RowInt.MAX_STEPS]
-
-    def time_s(self) -> np.ndarray:
-        """(N,) time of each row, s."""
-        return self.ints[:, RowInt.STEPS] * self.config.control_dt
+        if not self._parallel:
+            step_rows_serial(*args)
+            return
+        previous = get_num_threads()
+        if previous == threads:
+            step_rows(*args)
+            return
+        set_num_threads(threads)
+        try:
+            step_rows(*args)
+        finally:
+            set_num_threads(previous)
 
     # ----------------------------------------------------------------------------- info
 
@@ -279,32 +287,50 @@ class BatchCore:
         }
 
     def fault_arrays(self) -> dict[str, np.ndarray]:
-        """Ground truth of every row's slots, ``(N, F)`` arrays (padding: ``""``, False, NaN)."""
-        labels = self._labels.copy()
-        used = self._fi[:, :, FaultInt.TARGET] > 0
-        sev = np.where(used, self._ff[:, :, FaultFloat.SEVERITY], np.nan)
+        """Ground truth of every row's slots, ``(N, F)`` arrays (padding: ``""``, False, NaN).
+
+        The labels and onsets change only at a reset: they are built once per reset, read-only,
+        and replaced (never written) by the next one.
+        """
+        if self._static_faults is None:
+            self._static_faults = static = {
+                "target": self._labels[0].copy(),
+                "channel": self._labels[1].copy(),
+                "kind": self._labels[2].copy(),
+                "used": self._fi[:, :, FaultInt.TARGET] > 0,
+            }
+            static["onset_s"] = np.where(static["used"], self._ff[:, :, FaultFloat.ONSET], np.nan)
+            for array in static.values():
+                array.flags.writeable = False
+        static = self._static_faults
+        used = static["used"]
+        if used.shape[1] == 0:
+            sev = value = np.empty((self.num_rows, 0))
+        else:
+            sev = np.where(used, self._ff[:, :, FaultFloat.SEVERITY], np.nan)
+            value = np.where(used, self._ff[:, :, FaultFloat.VALUE], np.nan)
         return {
-            "target": labels[0],
-            "channel": labels[1],
-            "kind": labels[2],
-            "onset_s": np.where(used, self._ff[:, :, FaultFloat.ONSET], np.nan),
+            "target": static["target"],
+            "channel": static["channel"],
+            "kind": static["kind"],
+            "onset_s": static["onset_s"],
             "active": sev > 0.0,
             "severity": sev,
-            "value": np.where(used, self._ff[:, :, FaultFloat.VALUE], np.nan),
+            "value": value,
         }
 
     def batch_info(self, termination: np.ndarray) -> dict[str, Any]:
         """The single env's ``info`` keys as ``(N, ...)`` arrays (without Gymnasium's masks).
 
-        Every array is fresh (views of one copy of the row state), so the core keeps no reference
-        to what it hands out.
+        Every array is fresh (views of one copy of the row state) or read-only (the fault labels
+        and onsets), so nothing the core hands out changes under the caller.
         """
-        fl = self.floats.copy()
+        fl = self.floats.copy()  # whole: a copy of a column block is slower
         terms = self.terms.copy()
         return {
-            "time_s": self.time_s(),
+            "time_s": self.ints[:, RowInt.STEPS] * self.config.control_dt,
             "state": self.x.copy(),
-            "measurement": self.measured[:, self._measured_slice].copy(),
+            "measurement": self.measured.copy()[:, self._measured_slice],
             "command": fl[:, RowFloat.LEVEL_H : RowFloat.LEVEL_V + 1],
             "reference": fl[:, RowFloat.REF_H : RowFloat.REF_V + 1 : 2],
             "reference_rate": fl[:, RowFloat.REF_H_DOT : RowFloat.REF_V_DOT + 1 : 2],
@@ -317,4 +343,9 @@ class BatchCore:
 
     def terminations(self) -> np.ndarray:
         """(N,) object array of ``info["termination"]`` strings (``None`` where no departure)."""
-        return np.asarray(_REASONS, dtype=object)[self.ints[:, RowInt.DEPARTURE]]
+        out = np.empty(self.num_rows, dtype=object)  # None-filled
+        codes = self.ints[:, RowInt.DEPARTURE]
+        departed = np.flatnonzero(codes)
+        if departed.size:
+            out[departed] = _REASON_ARRAY[codes[departed]]
+        return out

@@ -265,7 +265,7 @@ def _corrupt(kind, about_zero, f, s, v, t, key, slot, step):
     return min(max(v, nominal - width), nominal + width)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def apply_row(target, t, values, fi, ff, key, step):
     """Corrupt ``values`` (the row's state or input vector) in place by every slot of ``target``.
 
@@ -285,7 +285,7 @@ def apply_row(target, t, values, fi, ff, key, step):
             f[FaultFloat.PREV_VALUE], f[FaultFloat.PREV_TIME] = values[c], t
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def advance_row(fi, ff, key, step, dt):
     """Move every random-walk factor of a row by one control period, reflected into its bounds."""
     for j in range(fi.shape[0]):
@@ -300,7 +300,7 @@ def advance_row(fi, ff, key, step, dt):
         ff[j, FaultFloat.VALUE] = lo + (folded if folded <= width else 2.0 * width - folded)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sensed_gain(fi, ff, channel):
     """Product of the sensor gain factors ``1 + s (m - 1)`` on ``channel`` at their last application.
 

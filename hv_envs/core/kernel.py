@@ -254,8 +254,9 @@ def _score(tr, e_h, e_v, a0, a1, da0, da1, code, steps_left, ci, cf):
 
 
 @njit(cache=True, inline="always")
-def _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef, dist,
-              ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales, scratch):  # fmt: skip
+def _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, ended, fi, ff, keys, sched_t, sched_lv, pf_coef,
+              dist, ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales, w):  # fmt: skip
+    """One row's control period; ``w`` (7, n) is scratch for the integrator."""
     xr, rir, rfr, fir, ffr, key = x[r], ri[r], rf[r], fi[r], ff[r], keys[r]
     dt = cf[CfgFloat.CONTROL_DT]
     a0 = _normalized_input(actions, r, 0, rfr, ci, cf)
@@ -269,7 +270,6 @@ def _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys,
     apply_row(Target.ACTUATOR, t0, u, fir, ffr, key, step)
     u[0] = min(max(u[0], cf[CfgFloat.U_LO0]), cf[CfgFloat.U_HI0])
     u[1] = min(max(u[1], cf[CfgFloat.U_LO1]), cf[CfgFloat.U_HI1])
-    w = scratch[r]
     if ci[CfgInt.PLANT] == 0 and ci[CfgInt.INTEGRATOR] == 1:
         _integrate_etd_row(xr, u, packed, t0, cf[CfgFloat.SIM_DT], ci[CfgInt.N_SUBSTEPS], dist[r], etd, w[0], w[1],
                            w[2], w[3], w[4], w[5], w[6])  # fmt: skip
@@ -305,6 +305,8 @@ def _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys,
     da0, da1 = a0 - rfr[RowFloat.LAST_A0], a1 - rfr[RowFloat.LAST_A1]
     reward[r] = _score(terms[r], e_h, e_v, a0, a1, da0, da1, code, rir[RowInt.MAX_STEPS] - step, ci, cf)
     rfr[RowFloat.LAST_A0], rfr[RowFloat.LAST_A1] = a0, a1
+    ended[r, 0] = code != _D_NONE
+    ended[r, 1] = code == _D_NONE and step >= rir[RowInt.MAX_STEPS]
     if code:
         return
     mr = measured[r]
@@ -321,33 +323,42 @@ def _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys,
     _observe_row(mr, rfr, fir, ffr, x_trim, ci, cf, inv_scales, obs[r])
 
 
-@njit(cache=True, parallel=True)
-def step_rows(live, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef, dist,
-              ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales):  # fmt: skip
+_CHUNK = 64  # rows per task of the parallel loop; each task allocates its integrator scratch once
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def step_rows(live, actions, x, ri, rf, measured, obs, reward, terms, ended, fi, ff, keys, sched_t, sched_lv, pf_coef,
+              dist, ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales):  # fmt: skip
     """Advance every row with ``live[r]`` by one control period (see the module docstring), in place.
 
-    A numba ``prange`` over rows: numba's parallel lowering is faster even on one thread.
+    ``ended[r]`` becomes (terminated, truncated) of the row's step. The loop is a numba
+    ``prange`` over chunks of rows: numba's parallel lowering is faster even on one thread (it
+    proves the arrays do not alias), and a scratch per chunk rather than per row keeps the
+    working set small. A row's arithmetic does not depend on its chunk or thread.
     """
-    scratch = np.empty((x.shape[0], 7, x.shape[1]))  # local: the compiler knows it aliases nothing
-    for r in prange(x.shape[0]):
-        if live[r]:
-            _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef,
-                      dist, ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales, scratch)  # fmt: skip
+    n = x.shape[0]
+    for c in prange((n + _CHUNK - 1) // _CHUNK):
+        w = np.empty((7, x.shape[1]))
+        for r in range(c * _CHUNK, min(n, (c + 1) * _CHUNK)):
+            if live[r]:
+                _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, ended, fi, ff, keys, sched_t,
+                          sched_lv, pf_coef, dist, ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales,
+                          w)  # fmt: skip
 
 
-@njit(cache=True)
-def step_rows_serial(live, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef,
-                     dist, ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales):  # fmt: skip
+@njit(cache=True, error_model="numpy")
+def step_rows_serial(live, actions, x, ri, rf, measured, obs, reward, terms, ended, fi, ff, keys, sched_t, sched_lv,
+                     pf_coef, dist, ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales):  # fmt: skip
     """:func:`step_rows` without a parallel region (a single env): no thread pool, safe to fork after.
 
     A separate function, not the same one compiled twice: numba's on-disk cache keys on the
     function, not on the ``parallel`` flag.
     """
-    scratch = np.empty((x.shape[0], 7, x.shape[1]))
+    w = np.empty((7, x.shape[1]))
     for r in range(x.shape[0]):
         if live[r]:
-            _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, fi, ff, keys, sched_t, sched_lv, pf_coef,
-                      dist, ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales, scratch)  # fmt: skip
+            _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, ended, fi, ff, keys, sched_t, sched_lv,
+                      pf_coef, dist, ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales, w)  # fmt: skip
 
 
 @njit(cache=True)

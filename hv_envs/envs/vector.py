@@ -17,7 +17,6 @@ as ``(N, ...)`` arrays with Gymnasium's ``_key`` masks; ``info["faults"]`` is a 
 
 from __future__ import annotations
 
-import contextlib
 from typing import Any
 
 import gymnasium as gym
@@ -41,25 +40,6 @@ def _max_threads() -> int:
     except ImportError:  # pragma: no cover - exercised only without numba
         return 1
     return numba.config.NUMBA_NUM_THREADS
-
-
-@contextlib.contextmanager
-def _threads(count: int):
-    """Run the compiled kernels inside on ``count`` threads, then restore the caller's setting."""
-    try:
-        import numba
-    except ImportError:  # pragma: no cover - exercised only without numba
-        yield
-        return
-    previous = numba.get_num_threads()
-    if previous == count:  # the usual case: setting it costs microseconds a step
-        yield
-        return
-    numba.set_num_threads(count)
-    try:
-        yield
-    finally:
-        numba.set_num_threads(previous)
 
 
 def _with_masks(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
@@ -113,6 +93,8 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._rngs = [np.random.default_rng() for _ in range(self.num_envs)]
         self._needs_reset = np.ones(self.num_envs, dtype=bool)
+        self._every_row = np.ones(self.num_envs, dtype=bool)  # every info key is set for every row
+        self._every_row.flags.writeable = False  # shared by every step's infos
 
     # ---------------------------------------------------------------------------- reset
 
@@ -178,19 +160,16 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
             raise ValueError(f"actions must be a finite array of shape {self.action_space.shape}")
         resetting = np.flatnonzero(self._needs_reset)
         np.logical_not(self._needs_reset, out=core.live)
-        with _threads(self.num_threads):
-            core.step()
-        terminated = core.departed
-        truncated = ~terminated & core.timed_out
+        core.step(self.num_threads)
+        ended = core.ended
         if resetting.size:
             self._autoreset(resetting)
-            terminated[resetting] = False
-            truncated[resetting] = False
-        self._needs_reset = terminated | truncated
-        return core.obs.copy(), core.reward.copy(), terminated, truncated, self._infos()
+            ended[resetting] = False
+        self._needs_reset = ended[:, 0] | ended[:, 1]
+        return core.obs.copy(), core.reward.copy(), ended[:, 0].copy(), ended[:, 1].copy(), self._infos()
 
     def _infos(self) -> dict[str, Any]:
-        return _with_masks(self.core.batch_info(self.core.terminations()), np.ones(self.num_envs, dtype=bool))
+        return _with_masks(self.core.batch_info(self.core.terminations()), self._every_row)
 
 
 def _renamed(episode: dict[str, Any]) -> dict[str, Any]:

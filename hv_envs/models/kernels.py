@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 try:  # numba is a dependency; the fallback keeps the package importable without it
-    from numba import njit, prange
+    from numba import get_num_threads, njit, prange, set_num_threads
 except ImportError:  # pragma: no cover - exercised only without numba
 
     def njit(*args, **kwargs):
@@ -31,6 +31,12 @@ except ImportError:  # pragma: no cover - exercised only without numba
         return lambda f: f
 
     prange = range
+
+    def get_num_threads() -> int:
+        return 1
+
+    def set_num_threads(count: int) -> None:
+        pass
 
 
 __all__ = [

@@ -286,3 +286,21 @@ def test_per_row_reset_options_and_their_errors():
 def test_vector_env_validates_like_the_single_env(kwargs, match):
     with pytest.raises(ValueError, match=match):
         gym.make_vec("HypersonicSensorFault-v0", num_envs=2, vectorization_mode="vector_entry_point", **kwargs)
+
+
+def test_vector_infos_never_change_under_the_caller():
+    # arrays are fresh copies, or read-only ones that a reset replaces rather than rewrites
+    venv = gym.make_vec("HypersonicSensorFault-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    _, first = venv.reset(seed=0)
+    kept = {key: first[key].copy() for key in ("state", "reference")}
+    onsets, mask = first["faults"]["onset_s"], first["_state"]
+    kept_onsets = onsets.copy()
+    for _ in range(3):
+        venv.step(np.full((2, 2), 0.3, dtype=np.float32))
+    venv.reset(seed=7)
+    for key, value in kept.items():
+        np.testing.assert_array_equal(first[key], value)
+    np.testing.assert_array_equal(onsets, kept_onsets)
+    for shared in (onsets, mask, first["faults"]["kind"]):
+        with pytest.raises(ValueError, match="read-only"):
+            shared[0] = shared[1]
