@@ -166,7 +166,9 @@ class HypersonicEnv(TaskView, gym.Env[np.ndarray, np.ndarray]):
       ``"tracking"`` (clipped linear errors, an action-rate penalty, a survival term and a lump
       departure penalty; v0's quadratic reward with its effort penalty on the deviation from trim
       and 4 per step left on departure is ``reward="quadratic"``), and the observation gained the
-      optional ``reference_rate`` and ``output_rates`` blocks and incremental actions.
+      optional ``reference_rate`` and ``output_rates`` blocks and incremental actions. A zero
+      divisor inside the compiled step (a stage at V = 0) ends the episode as
+      ``non_finite_state`` (it raised ``ZeroDivisionError``).
 
     ## Example
 
