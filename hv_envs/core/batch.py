@@ -304,11 +304,8 @@ class BatchCore:
                 array.flags.writeable = False
         static = self._static_faults
         used = static["used"]
-        if used.shape[1] == 0:
-            sev = value = np.empty((self.num_rows, 0))
-        else:
-            sev = np.where(used, self._ff[:, :, FaultFloat.SEVERITY], np.nan)
-            value = np.where(used, self._ff[:, :, FaultFloat.VALUE], np.nan)
+        sev = np.where(used, self._ff[:, :, FaultFloat.SEVERITY], np.nan)
+        value = np.where(used, self._ff[:, :, FaultFloat.VALUE], np.nan)
         return {
             "target": static["target"],
             "channel": static["channel"],

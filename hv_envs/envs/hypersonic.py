@@ -14,7 +14,6 @@ from gymnasium import spaces
 from hv_envs.core import OBS_LIMIT, BatchCore, EpisodeSampler, TaskConfig, resolve_scenario
 from hv_envs.core.config import Envelope, RewardWeights, check_keywords
 from hv_envs.core.episode import check_sampler
-from hv_envs.core.kernel import RowInt
 from hv_envs.envs.task_view import TaskView
 from hv_envs.faults import FaultSpec, Scenario
 from hv_envs.tasks import Command, Disturbance
@@ -248,13 +247,11 @@ class HypersonicEnv(TaskView, gym.Env[np.ndarray, np.ndarray]):
         core = self.core
         core.actions[0] = a  # clipped to [-1, 1] inside the kernel (documented)
         core.step()
-        ints = core.ints[0]
-        terminated = bool(ints[RowInt.DEPARTURE])
-        truncated = not terminated and ints[RowInt.STEPS] >= ints[RowInt.MAX_STEPS]
+        terminated, truncated = bool(core.ended[0, 0]), bool(core.ended[0, 1])
         info = core.row_info(0)
         if self._chart is not None and not terminated:
             self._record(info)
-        return core.obs[0].copy(), float(core.reward[0]), terminated, bool(truncated), info
+        return core.obs[0].copy(), float(core.reward[0]), terminated, truncated, info
 
     def _record(self, info: dict[str, Any]) -> None:
         self._chart.append(info["time_s"], info["state"], self.core.measured[0].copy(), info["reference"],
