@@ -2,9 +2,10 @@
 
     python -m train.campaign [--workers 2] [--only PATTERN] [--list]
 
-Each job is one ``python -m train.sb3`` run into ``runs/campaign/<name>`` (checkpoints,
-validation-set selection in ``best/``, logs). A job whose ``config.json`` already records its
-step count is skipped; an interrupted one resumes from its latest checkpoint. Jobs run in the
+Each job is one ``python -m train.sb3``, ``train.ars`` or ``train.distill`` run into
+``runs/campaign/<name>`` (checkpoints, validation-set selection in ``best/``, logs). A job whose
+``config.json`` already records its step count (or iterations) is skipped; an interrupted SB3 or
+ARS run resumes from its latest checkpoint, a distillation starts over. Jobs run in the
 order of :data:`JOBS`: the shipped agents' seeds first, then the ablations.
 """
 
@@ -54,6 +55,9 @@ class Job:
         if self.algo == "ars":  # timesteps counts ARS iterations
             cmd = [sys.executable, "-m", "train.ars", "--env", self.env, "--seed", str(self.seed)]
             return cmd + ["--iterations", str(self.timesteps), "--out", str(root / self.name), "--resume", *self.extra]
+        if self.algo == "distill":  # timesteps counts DAgger iterations
+            cmd = [sys.executable, "-m", "train.distill", "--env", self.env, "--seed", str(self.seed)]
+            return cmd + ["--iterations", str(self.timesteps), "--out", str(root / self.name), *self.extra]
         cmd = [sys.executable, "-m", "train.sb3", "--algo", self.algo, "--env", self.env, "--seed", str(self.seed)]
         cmd += ["--timesteps", str(self.timesteps), "--out", str(root / self.name), "--resume"]
         cmd += ["--eval-freq", str(self.eval_freq), "--no-progress-bar"]
@@ -70,6 +74,8 @@ class Job:
         if not config.is_file():
             return False
         data = json.loads(config.read_text())
+        if self.algo == "distill":
+            return bool(data.get("finished")) and data["args"]["iterations"] >= self.timesteps
         if self.algo == "ars":
             return data["args"]["iterations"] >= self.timesteps
         return data.get("num_timesteps", 0) >= self.timesteps
@@ -111,6 +117,28 @@ def _dead_reckoning_jobs() -> list[Job]:
         for env, short in SHORT.items()
         if "Sensor" in env
     ]
+
+
+#: DAgger iterations of the recurrent residual (train.distill; each flies one training episode per row).
+DISTILL_ITERATIONS = 12
+
+
+def _distill_jobs() -> list[Job]:
+    """The recurrent residual on lqr_integral that infers the sensor fault's innovation (sensor ids).
+
+    Then the ablation without the innovation's last step in the observation (seed 0, rigid).
+    """
+    jobs = [
+        Job(f"recurrent_residual_{short}_s{seed}", "distill", env, seed, DISTILL_ITERATIONS, residual=True)
+        for seed in SEEDS
+        for env, short in SHORT.items()
+        if "Sensor" in env
+    ]
+    env = "HypersonicSensorFault-v0"
+    extra = ("--history-only",)
+    jobs.append(Job("ablation_recurrent_residual_history_only_rigid_sensor_s0", "distill", env, 0, DISTILL_ITERATIONS,
+                    residual=True, extra=extra))  # fmt: skip
+    return jobs
 
 
 def _linear_jobs() -> list[Job]:
@@ -193,7 +221,7 @@ def _ordered() -> list[Job]:
     """The residual ablations first (they decided the residual recipe), then the shipped seeds, then the rest."""
     main, others = _main_jobs(), _other_jobs()
     first = [j for j in others if j.name.startswith(("ablation_residual", "ppo_residual", "ablation_ars"))]
-    later = _dead_reckoning_jobs() + _linear_jobs() + _off_policy_jobs()
+    later = _dead_reckoning_jobs() + _linear_jobs() + _off_policy_jobs() + _distill_jobs()
     return first + main + later + [j for j in others if j not in first]
 
 

@@ -47,6 +47,11 @@ class ResidualLaw:
     dead_reckoning : bool
         Base law ``lqr_dead_reckoning`` (:class:`baselines.dead_reckoning.DeadReckoningLQR`, its
         integrators on dead-reckoned h, V) instead of ``lqr_integral``.
+    innovation_steps : bool
+        Append the innovation's change over the last step, per second (measured minus predicted
+        rate of ``[h, V]``, scaled units per s), before the innovations: the analytic
+        redundancies' residual, whose sum over the episode is the innovation — left to an agent
+        with memory (:mod:`train.distill`).
     """
 
     def __init__(
@@ -56,6 +61,7 @@ class ResidualLaw:
         input_bound: float = 0.2,
         innovations: bool = False,
         dead_reckoning: bool = False,
+        innovation_steps: bool = False,
     ) -> None:
         from baselines.dead_reckoning import AnalyticRedundancy, DeadReckoner, require_h_v
         from baselines.lqr import LQRIntegralPolicy
@@ -77,29 +83,37 @@ class ResidualLaw:
         self.dt = base.control_dt
         self.ref_bound, self.input_bound = float(ref_bound), float(input_bound)
         self.innovations, self.dead_reckoning = bool(innovations), bool(dead_reckoning)
-        if self.innovations or self.dead_reckoning:
-            require_h_v(lqr.outputs, "the residual law with innovations or dead_reckoning")
-        self.n_obs = len(names) + len(self.e_index) + (2 if self.innovations else 0)
+        self.innovation_steps = bool(innovation_steps)
+        self._reckons = self.innovations or self.dead_reckoning or self.innovation_steps
+        if self._reckons:
+            require_h_v(lqr.outputs, "the residual law with innovations, innovation_steps or dead_reckoning")
+        self.n_obs = len(names) + len(self.e_index) + 2 * (self.innovations + self.innovation_steps)
         self.n_act = len(self.e_index) + self.kx.shape[0]
         self.z = np.zeros((0, len(self.e_index)))
         self.reckoner = DeadReckoner(AnalyticRedundancy(env), self.dt)
+        self.last_innovation = np.zeros((0, 2))
 
     def reset(self, n: int, rows: np.ndarray | None = None) -> None:
         """Zero the integral (and the innovations) of ``rows`` (all rows if ``None``) of a batch of ``n``."""
         if self.z.shape[0] != n or rows is None:
-            self.z = np.zeros((n, len(self.e_index)))
+            self.z, self.last_innovation = np.zeros((n, len(self.e_index))), np.zeros((n, 2))
         else:
-            self.z[rows] = 0.0
+            self.z[rows], self.last_innovation[rows] = 0.0, 0.0
         self.reckoner.reset(n, rows)
 
     def observe(self, obs: np.ndarray, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
-        """The agent's observation of ``rows``: the env's, ``z / 10 s``, then the innovations if enabled.
+        """The agent's observation of ``rows``: the env's, ``z / 10 s``, then what is enabled.
 
-        ``(K, m) -> (K, m + 2)``, or ``(K, m + 4)`` with :meth:`innovation`.
+        ``(K, m) -> (K, m + 2)``, plus 2 columns for the innovation steps, plus 2 for
+        :meth:`innovation` (last).
         """
         parts = [obs, self.z[rows] / INTEGRAL_OBS_S]
+        if self.innovation_steps or self.innovations:
+            innovation = self.innovation(obs, rows)
+        if self.innovation_steps:
+            parts.append((innovation - self.last_innovation[rows]) / self.dt)
         if self.innovations:
-            parts.append(self.innovation(obs, rows))
+            parts.append(innovation)
         return np.concatenate(parts, axis=1).astype(np.float32)
 
     def innovation(self, obs: np.ndarray, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
@@ -125,9 +139,11 @@ class ResidualLaw:
         p = len(self.e_index)
         u = np.clip(-x @ self.kx.T - self.z @ self.ki.T + self.input_bound * residual[:, p:], -1.0, 1.0)
         shift = self.ref_bound * residual[:, :p]
-        if self.dead_reckoning:
-            shift = shift + self.reckoner.innovation(x)
-        if self.innovations or self.dead_reckoning:
+        if self._reckons:
+            innovation = self.reckoner.innovation(x)
+            self.last_innovation = innovation
+            if self.dead_reckoning:
+                shift = shift + innovation
             self.reckoner.advance(x, u)
         self.z = self.z + self.dt * (e - shift)
         return u.astype(np.float32)
@@ -258,10 +274,14 @@ class ResidualAgent:
         The base law with the training's bounds.
     normalize : callable
         The training's observation normalization (``VecNormalize.normalize_obs``) or identity.
+
+    A recurrent model (sb3-contrib ``RecurrentPPO``) keeps its LSTM states here between calls;
+    ``episode_start`` resets them with the law's integral.
     """
 
     def __init__(self, model: Any, law: ResidualLaw, normalize: Any) -> None:
         self.model, self.law, self.normalize = model, law, normalize
+        self._memory: Any = None  # a recurrent model's LSTM states (None for the others)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         obs = np.asarray(observation, dtype=np.float32)
@@ -271,8 +291,12 @@ class ResidualAgent:
         starts = np.zeros(n, dtype=bool) if episode_start is None else np.atleast_1d(episode_start).astype(bool)
         if self.law.z.shape[0] != n:
             self.law.reset(n)
+            self._memory, starts = None, np.ones(n, dtype=bool)
         elif starts.any():
             self.law.reset(n, np.flatnonzero(starts))
-        residual, _ = self.model.predict(self.normalize(self.law.observe(batch)), deterministic=deterministic)
+        seen = self.normalize(self.law.observe(batch))
+        residual, self._memory = self.model.predict(
+            seen, state=self._memory, episode_start=starts, deterministic=deterministic
+        )
         action = self.law.act(batch, residual)
         return (action[0] if single else action), None

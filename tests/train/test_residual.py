@@ -148,6 +148,26 @@ def test_the_innovation_is_the_gain_offset_of_the_altitude_and_a_zero_residual_i
     assert law.n_obs == len(env.unwrapped.observation_names) + 4
 
 
+def test_the_innovation_steps_sum_to_the_innovation_and_leave_the_action_alone():
+    env_id = "HypersonicSensorFault-v0"
+    env = gym.make(env_id, **KWARGS)  # default: h, V gains 0.5
+    law, plain = ResidualLaw(env, innovations=True, innovation_steps=True), ResidualLaw(env)
+    law.reset(1)
+    plain.reset(1)
+    obs, _ = env.reset(seed=0)
+    total = np.zeros(2)
+    residual = np.array([[0.1, -0.1, 0.05, 0.0]])
+    for _ in range(400):
+        seen = law.observe(obs[None])[0]
+        total += law.dt * seen[-4:-2]
+        np.testing.assert_allclose(total, seen[-2:], atol=1e-9)  # the steps' sum is the innovation
+        action = law.act(obs[None], residual)[0]
+        np.testing.assert_array_equal(action, plain.act(obs[None], residual)[0])
+        obs, _, terminated, _, _ = env.step(action)
+        assert not terminated
+    assert np.abs(total).max() > 0.01 and law.n_obs == len(env.unwrapped.observation_names) + 6
+
+
 def test_a_validation_log_refuses_rows_of_other_columns(tmp_path):
     from train.validation import append_row
 
