@@ -13,9 +13,12 @@ from hv_envs.models.vehicle import make_vehicle
 
 
 def _fmt_eig(z: complex) -> str:
+    # a real part that rounds to zero (the neutral altitude mode) prints as +0.0000: its sign is
+    # rounding noise that differs between BLAS builds
+    real = 0.0 if abs(z.real) < 5e-5 else z.real
     if abs(z.imag) < 1e-9:
-        return f"{z.real:+.4f}"
-    return f"{z.real:+.4f} {'+' if z.imag > 0 else '-'} {abs(z.imag):.4f}j"
+        return f"{real:+.4f}"
+    return f"{real:+.4f} {'+' if z.imag > 0 else '-'} {abs(z.imag):.4f}j"
 
 
 def _eigs(name: str) -> list[complex]:
