@@ -10,9 +10,9 @@ undoes a sensor gain is the innovation of :class:`baselines.dead_reckoning.DeadR
 agent sees the env's observation, the law's integral and the innovation's last step (measured
 minus predicted rate, ``innovation_steps``) — **not** the innovation: it must keep the sum in
 its LSTM. It is taught to by DAgger (Ross, Gordon and Bagnell 2011): iteration 0
-flies the target shift itself, every later one flies the LSTM's own shift; every visited step is
-labelled with the innovation of the inputs actually flown (the law's reckoner), the data
-aggregated, and the actor's mean regressed on all of it by truncated back-propagation through
+flies the target shift itself, every later one flies the LSTM's own shift; every step of each
+row's first episode is labelled with the innovation of the inputs actually flown (the law's
+reckoner), the data aggregated, and the actor's mean regressed on all of it by truncated back-propagation through
 time. The residual inputs are taught zero. What the agent has inferred is then its output:
 :func:`inference_error` compares it with the innovation of the same flight. An interrupted run
 (SIGTERM, Ctrl-C) saves its model and says in ``config.json`` where it stopped; it does not resume.
@@ -183,8 +183,7 @@ def _fit(
             if float(weight.sum()) == 0.0:
                 break  # every row of the batch has ended its first episode
             mean, state = _actor_mean(policy, obs[rows, t0 : t0 + chunk], state)
-            error = (mean - target[rows, t0 : t0 + chunk].reshape(mean.shape)) ** 2
-            loss = (error * weight).sum() / (weight.sum() * error.shape[1])
+            loss = _masked_mse(mean, target[rows, t0 : t0 + chunk], weight)
             optimizer.zero_grad()
             loss.backward()
             th.nn.utils.clip_grad_norm_(actor, 1.0)
@@ -201,11 +200,16 @@ def _mse(model: Any, data: dict[str, np.ndarray], normalize: Any, rows: int = 32
     obs = th.as_tensor(normalize(data["obs"][:rows]))
     hidden = model.policy.lstm_actor.hidden_size
     state = (th.zeros(1, obs.shape[0], hidden), th.zeros(1, obs.shape[0], hidden))
+    weight = th.as_tensor(data["mask"][:rows].astype(np.float32)).reshape(-1, 1)
     with th.no_grad():
         mean, _ = _actor_mean(model.policy, obs, state)
-    error = (mean.numpy() - data["labels"][:rows].reshape(mean.shape)) ** 2
-    weight = data["mask"][:rows].reshape(-1, 1)
-    return float((error * weight).sum() / (weight.sum() * error.shape[1]))
+        return float(_masked_mse(mean, th.as_tensor(data["labels"][:rows]), weight))
+
+
+def _masked_mse(mean: Any, target: Any, weight: Any) -> Any:
+    """Squared error of ``mean`` (K * L, n) against ``target`` (K, L, n), averaged over the steps ``weight`` keeps."""
+    error = (mean - target.reshape(mean.shape)) ** 2
+    return (error * weight).sum() / (weight.sum() * error.shape[1])
 
 
 def open_forget_gates(lstm: Any, bias: float) -> None:
@@ -226,15 +230,10 @@ def open_forget_gates(lstm: Any, bias: float) -> None:
 
 
 def _settings(args: DistillArgs) -> dict[str, Any]:
-    import yaml
-
-    from train.sb3 import HYPERPARAMS_DIR
+    from train.sb3 import HYPERPARAMS_DIR, TrainArgs, load_hyperparams
 
     path = Path(args.config) if args.config else HYPERPARAMS_DIR / "distill.yml"
-    table = yaml.safe_load(path.read_text())
-    if args.env not in table:
-        raise ValueError(f"{path} has no entry for env {args.env!r}; it has {sorted(table)}")
-    return dict(table[args.env])
+    return load_hyperparams(TrainArgs(env=args.env, config=str(path)))
 
 
 def _set_aside_unfinished(out: Path) -> None:

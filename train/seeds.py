@@ -218,6 +218,7 @@ def ship(runs: list[Path], name: str, workers: int = 1, records: dict[str, Any] 
     residual = config.get("residual")
     base = (config.get("law") or {}).get("base", "lqr_integral")
     kind = f"residual {algo.upper()} on {base}" if residual else algo.upper()
+    training = config.get("method") or "reward 'tracking'"
     import gymnasium as gym
 
     import hv_envs  # noqa: F401
@@ -236,8 +237,7 @@ def ship(runs: list[Path], name: str, workers: int = 1, records: dict[str, Any] 
         "env_steps_per_s": config.get("env_steps_per_s"),
         "git_revision": config.get("git_revision"),
         "selection": "each seed: lowest validation score; shipped: the seed with the lowest",
-        "description": f"{kind} on {env_id} ({config.get('method') or 'reward ' + repr('tracking')}, faults over the "
-        "design bounds), validation-selected "
+        "description": f"{kind} on {env_id} ({training}, faults over the design bounds), validation-selected "
         f"checkpoint at {int(chosen['timesteps'])} steps of seed {config['args']['seed']} (of seeds "
         f"{', '.join(str(json.loads((r / 'config.json').read_text())['args']['seed']) for r in runs)})",
         "summary": summary,
@@ -330,10 +330,10 @@ def _cell(config: dict[str, Any]) -> tuple[str, str, str]:
         detail = f"linear, {a['directions']} dirs x {a['episodes']} eps, law {config.get('law') or config['residual']}"
     else:
         detail = str(config.get("hyperparams", {}).get("policy_kwargs", ""))
+    reward = kw.get("reward", "tracking")
     if config.get("method"):  # trained without the reward (train.distill)
-        detail = f"{config['method']}, law {config['residual']}, {detail}"
-        return "– (imitation)", f"full, last input, {rates}{action}", f"{algo}: {detail}"
-    return kw.get("reward", "tracking"), f"full, last input, {rates}{action}", f"{algo}: {detail}"
+        detail, reward = f"{config['method']}, law {config['residual']}, {detail}", "– (imitation)"
+    return reward, f"full, last input, {rates}{action}", f"{algo}: {detail}"
 
 
 def ablation_table(runs: list[Path], workers: int = 1) -> str:
