@@ -35,6 +35,13 @@ _REASONS = tuple(d.reason for d in Departure)
 _REASON_ARRAY = np.asarray(_REASONS, dtype=object)
 _PLAN_CACHE_SIZE = 256
 _FAULT_INFO_COLUMNS = [FaultFloat.ONSET, FaultFloat.SEVERITY, FaultFloat.VALUE]
+# the info keys' columns as plain slices: slicing with IntEnum members costs a microsecond a step
+_COMMAND = slice(int(RowFloat.LEVEL_H), int(RowFloat.LEVEL_V) + 1)
+_REFERENCE = slice(int(RowFloat.REF_H), int(RowFloat.REF_V) + 1, 2)
+_REFERENCE_RATE = slice(int(RowFloat.REF_H_DOT), int(RowFloat.REF_V_DOT) + 1, 2)
+_U_COMMANDED = slice(int(RowFloat.U_CMD0), int(RowFloat.U_CMD1) + 1)
+_U_APPLIED = slice(int(RowFloat.U_APP0), int(RowFloat.U_APP1) + 1)
+_STEPS, _DEPARTURE = int(RowInt.STEPS), int(RowInt.DEPARTURE)
 
 
 def _config_arrays(config: TaskConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -137,6 +144,8 @@ class BatchCore:
         self._plan_cache: dict[Scenario, EpisodePlan] = {}
         self._base_plan: EpisodePlan | None = None
         self._static_faults: dict[str, np.ndarray] | None = None
+        self._no_departures = np.empty(n, dtype=object)
+        self._no_departures.flags.writeable = False
         measured = config.layout.measured_states
         self._measured_slice = slice(measured[0], measured[-1] + 1)
 
@@ -273,11 +282,11 @@ class BatchCore:
             "time_s": int(self.ints[r, RowInt.STEPS]) * self.config.control_dt,
             "state": self.x[r].copy(),
             "measurement": self.measured[r, self._measured_slice].copy(),
-            "command": fl[RowFloat.LEVEL_H : RowFloat.LEVEL_V + 1],
-            "reference": fl[RowFloat.REF_H : RowFloat.REF_V + 1 : 2],
-            "reference_rate": fl[RowFloat.REF_H_DOT : RowFloat.REF_V_DOT + 1 : 2],
-            "u_commanded": fl[RowFloat.U_CMD0 : RowFloat.U_CMD1 + 1],
-            "u_applied": fl[RowFloat.U_APP0 : RowFloat.U_APP1 + 1],
+            "command": fl[_COMMAND],
+            "reference": fl[_REFERENCE],
+            "reference_rate": fl[_REFERENCE_RATE],
+            "u_commanded": fl[_U_COMMANDED],
+            "u_applied": fl[_U_APPLIED],
             "faults": [
                 {"target": t, "channel": c, "kind": k, "onset_s": onset, "active": s > 0.0, "severity": s, "value": v}
                 for (t, c, k), (onset, s, v) in zip(plan.faults.labels, drawn, strict=True)
@@ -290,7 +299,7 @@ class BatchCore:
         """Ground truth of every row's slots, ``(N, F)`` arrays (padding: ``""``, False, NaN).
 
         The labels and onsets change only at a reset: they are built once per reset, read-only,
-        and replaced (never written) by the next one.
+        and replaced (never written) by the next one; so is everything when there are no slots.
         """
         if self._static_faults is None:
             self._static_faults = static = {
@@ -300,21 +309,26 @@ class BatchCore:
                 "used": self._fi[:, :, FaultInt.TARGET] > 0,
             }
             static["onset_s"] = np.where(static["used"], self._ff[:, :, FaultFloat.ONSET], np.nan)
+            if not self._ff.shape[1]:
+                static.update(self._fault_states(static["used"]))
             for array in static.values():
                 array.flags.writeable = False
         static = self._static_faults
-        used = static["used"]
-        sev = np.where(used, self._ff[:, :, FaultFloat.SEVERITY], np.nan)
-        value = np.where(used, self._ff[:, :, FaultFloat.VALUE], np.nan)
+        states = static if not self._ff.shape[1] else self._fault_states(static["used"])
         return {
             "target": static["target"],
             "channel": static["channel"],
             "kind": static["kind"],
             "onset_s": static["onset_s"],
-            "active": sev > 0.0,
-            "severity": sev,
-            "value": value,
+            "active": states["active"],
+            "severity": states["severity"],
+            "value": states["value"],
         }
+
+    def _fault_states(self, used: np.ndarray) -> dict[str, np.ndarray]:
+        sev = np.where(used, self._ff[:, :, FaultFloat.SEVERITY], np.nan)
+        value = np.where(used, self._ff[:, :, FaultFloat.VALUE], np.nan)
+        return {"active": sev > 0.0, "severity": sev, "value": value}
 
     def batch_info(self, termination: np.ndarray) -> dict[str, Any]:
         """The single env's ``info`` keys as ``(N, ...)`` arrays (without Gymnasium's masks).
@@ -325,24 +339,26 @@ class BatchCore:
         fl = self.floats.copy()  # whole: a copy of a column block is slower
         terms = self.terms.copy()
         return {
-            "time_s": self.ints[:, RowInt.STEPS] * self.config.control_dt,
+            "time_s": self.ints[:, _STEPS] * self.config.control_dt,
             "state": self.x.copy(),
             "measurement": self.measured.copy()[:, self._measured_slice],
-            "command": fl[:, RowFloat.LEVEL_H : RowFloat.LEVEL_V + 1],
-            "reference": fl[:, RowFloat.REF_H : RowFloat.REF_V + 1 : 2],
-            "reference_rate": fl[:, RowFloat.REF_H_DOT : RowFloat.REF_V_DOT + 1 : 2],
-            "u_commanded": fl[:, RowFloat.U_CMD0 : RowFloat.U_CMD1 + 1],
-            "u_applied": fl[:, RowFloat.U_APP0 : RowFloat.U_APP1 + 1],
+            "command": fl[:, _COMMAND],
+            "reference": fl[:, _REFERENCE],
+            "reference_rate": fl[:, _REFERENCE_RATE],
+            "u_commanded": fl[:, _U_COMMANDED],
+            "u_applied": fl[:, _U_APPLIED],
             "faults": self.fault_arrays(),
             "reward_terms": {key: terms[:, j] for j, key in enumerate(_REWARD_KEYS)},
             "termination": termination,
         }
 
     def terminations(self) -> np.ndarray:
-        """(N,) object array of ``info["termination"]`` strings (``None`` where no departure)."""
+        """(N,) read-only object array of ``info["termination"]`` strings (``None`` where no departure)."""
+        codes = self.ints[:, _DEPARTURE]
+        if not np.count_nonzero(codes):
+            return self._no_departures  # most steps: one shared read-only array
         out = np.empty(self.num_rows, dtype=object)  # None-filled
-        codes = self.ints[:, RowInt.DEPARTURE]
         departed = np.flatnonzero(codes)
-        if departed.size:
-            out[departed] = _REASON_ARRAY[codes[departed]]
+        out[departed] = _REASON_ARRAY[codes[departed]]
+        out.flags.writeable = False
         return out

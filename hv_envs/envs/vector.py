@@ -36,6 +36,9 @@ __all__ = ["HypersonicVectorEnv"]
 _EPISODE_KWARGS = ("scenario", "faults", "command", "disturbance", "episode_s")
 
 
+_NO_ROWS = np.empty(0, dtype=np.int64)
+
+
 def _max_threads() -> int:
     try:
         import numba
@@ -160,15 +163,16 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
         core.actions[:] = actions
         if not np.isfinite(core.actions).all():
             raise ValueError(f"actions must be a finite array of shape {self.action_space.shape}")
-        resetting = np.flatnonzero(self._needs_reset)
+        resetting = np.flatnonzero(self._needs_reset) if np.count_nonzero(self._needs_reset) else _NO_ROWS
         np.logical_not(self._needs_reset, out=core.live)
         core.step(self.num_threads)
         ended = core.ended
         if resetting.size:
             self._autoreset(resetting)
             ended[resetting] = False
-        self._needs_reset = ended[:, 0] | ended[:, 1]
-        return core.obs.copy(), core.reward.copy(), ended[:, 0].copy(), ended[:, 1].copy(), self._infos()
+        terminated, truncated = ended.T.copy()
+        self._needs_reset = terminated | truncated
+        return core.obs.copy(), core.reward.copy(), terminated, truncated, self._infos()
 
     def _infos(self) -> dict[str, Any]:
         return _with_masks(self.core.batch_info(self.core.terminations()), self._every_row)
