@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import fnmatch
 import json
+import os
 import subprocess
 import sys
 import time
@@ -126,7 +127,7 @@ DISTILL_ITERATIONS = 12
 def _distill_jobs() -> list[Job]:
     """The recurrent residual on lqr_integral that infers the sensor fault's innovation (sensor ids).
 
-    Then the ablation without the innovation's last step in the observation (seed 0, rigid).
+    Then the ablation with the innovation's last step in the observation (seed 0, rigid).
     """
     jobs = [
         Job(f"recurrent_residual_{short}_s{seed}", "distill", env, seed, DISTILL_ITERATIONS, residual=True)
@@ -135,8 +136,8 @@ def _distill_jobs() -> list[Job]:
         if "Sensor" in env
     ]
     env = "HypersonicSensorFault-v0"
-    extra = ("--history-only",)
-    jobs.append(Job("ablation_recurrent_residual_history_only_rigid_sensor_s0", "distill", env, 0, DISTILL_ITERATIONS,
+    extra = ("--innovation-steps",)
+    jobs.append(Job("ablation_recurrent_residual_innovation_steps_rigid_sensor_s0", "distill", env, 0, DISTILL_ITERATIONS,
                     residual=True, extra=extra))  # fmt: skip
     return jobs
 
@@ -232,8 +233,13 @@ JOBS: list[Job] = _ordered()
 def _run_one(job: Job, root: Path) -> tuple[str, int, float]:
     (root / job.name).mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
+    # one thread per run: numba's OpenMP pool otherwise keeps a second thread spinning beside a
+    # process that alternates one-thread env steps and torch (measured: half a core per run)
+    env = {**os.environ}
+    for name in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS"):
+        env.setdefault(name, "1")
     with (root / f"{job.name}.log").open("a") as log:
-        code = subprocess.call(job.command(root), stdout=log, stderr=subprocess.STDOUT)
+        code = subprocess.call(job.command(root), stdout=log, stderr=subprocess.STDOUT, env=env)
     return job.name, code, time.perf_counter() - started
 
 

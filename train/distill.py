@@ -1,6 +1,6 @@
 """A recurrent residual that infers a sensor fault's effect from history, taught by DAgger.
 
-    python -m train.distill --env HypersonicSensorFault-v0 [--seed S] [--iterations N] [--out DIR] [--history-only]
+    python -m train.distill --env HypersonicSensorFault-v0 [--seed S] [--iterations N] [--out DIR] [--history-only | --innovation-steps]
 
 The agent is sb3-contrib's ``RecurrentPPO`` (``MlpLstmPolicy``) as a residual on ``lqr_integral``
 (:mod:`train.residual`); its first two actions shift the LQR integrators' input. The shift that
@@ -61,8 +61,8 @@ class DistillArgs:
     """Run directory; default runs/distill/recurrent_ppo_residual_<env>_s<seed>."""
     config: str | None = None
     """Hyper-parameter file; default train/hyperparams/distill.yml."""
-    history_only: bool = False
-    """Withhold the innovation's last step too (``innovation_steps=False``): raw observations only."""
+    innovation_steps: bool | None = None
+    """Observe the innovation's last step (``ResidualLaw(innovation_steps=...)``); None: the file's."""
 
 
 def _vec_env_wrapper() -> type:
@@ -293,8 +293,8 @@ def distill(args: DistillArgs) -> Path:
     settings = dict(hp.pop("distill"))
     iterations = int(args.iterations if args.iterations is not None else settings["iterations"])
     residual = dict(hp.pop("residual"))
-    if args.history_only:
-        residual["innovation_steps"] = False
+    if args.innovation_steps is not None:
+        residual["innovation_steps"] = args.innovation_steps
     n_envs = int(hp.pop("n_envs"))
     wrappers = _wrappers(hp.pop("env_wrapper", None))
     env_kwargs = {**default_env_kwargs(args.env), **hp.pop("env_kwargs", {})}
@@ -416,11 +416,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--iterations", type=int, default=None)
     parser.add_argument("--out", default=None)
     parser.add_argument("--config", default=None)
-    parser.add_argument(
-        "--history-only", action="store_true", help="withhold the innovation steps too: raw observations only"
-    )
+    steps = parser.add_mutually_exclusive_group()
+    steps.add_argument("--history-only", dest="innovation_steps", action="store_const", const=False,
+                       help="withhold the innovation's last step: raw observations only")  # fmt: skip
+    steps.add_argument("--innovation-steps", dest="innovation_steps", action="store_const", const=True,
+                       help="observe the innovation's last step")  # fmt: skip
     a = parser.parse_args(argv)
-    print(distill(DistillArgs(a.env, a.seed, a.iterations, a.out, a.config, a.history_only)))
+    print(distill(DistillArgs(a.env, a.seed, a.iterations, a.out, a.config, a.innovation_steps)))
 
 
 if __name__ == "__main__":

@@ -1,8 +1,8 @@
 # A recurrent residual on lqr_integral for the sensor ids (python -m train.distill), keyed by env id:
 # sb3-contrib RecurrentPPO's MlpLstmPolicy, taught by DAgger to shift the LQR integrators' input by the
 # dead-reckoning innovation that it must infer from the observation history (train.distill). `residual`:
-# the law's authority, and the redundancies' residual per step in the observation (its sum is the
-# innovation: the agent must integrate it).
+# the law's authority; innovation_steps false: the agent sees no redundancy's residual, only the
+# raw observations (chosen on validation, seed 0 rigid: 0.142 vs 0.167 with the residual's last step).
 # `distill`: DAgger iterations, the actor LSTM's initial forget-gate bias (open_forget_gates), env
 # steps per row per iteration (one training episode), truncated-BPTT chunk (steps), sequences per
 # gradient step, Adam steps per iteration on the aggregated data, Adam's first step (then linearly
@@ -17,7 +17,7 @@ HypersonicSensorFault-v0:
   residual:
     ref_bound: 1.0
     input_bound: 0.2
-    innovation_steps: true
+    innovation_steps: false
   distill:
     iterations: 12
     forget_bias: 9.0
@@ -37,7 +37,7 @@ FlexibleHypersonicSensorFault-v0:
   residual:
     ref_bound: 1.0
     input_bound: 0.2
-    innovation_steps: true
+    innovation_steps: false
   distill:
     iterations: 12
     forget_bias: 9.0
