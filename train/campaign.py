@@ -136,9 +136,8 @@ def _distill_jobs() -> list[Job]:
         if "Sensor" in env
     ]
     env = "HypersonicSensorFault-v0"
-    extra = ("--innovation-steps",)
-    jobs.append(Job("ablation_recurrent_residual_innovation_steps_rigid_sensor_s0", "distill", env, 0, DISTILL_ITERATIONS,
-                    residual=True, extra=extra))  # fmt: skip
+    name, extra = "ablation_recurrent_residual_innovation_steps_rigid_sensor_s0", ("--innovation-steps",)
+    jobs.append(Job(name, "distill", env, 0, DISTILL_ITERATIONS, residual=True, extra=extra))
     return jobs
 
 

@@ -1,6 +1,7 @@
 """A recurrent residual that infers a sensor fault's effect from history, taught by DAgger.
 
-    python -m train.distill --env HypersonicSensorFault-v0 [--seed S] [--iterations N] [--out DIR] [--history-only | --innovation-steps]
+    python -m train.distill --env HypersonicSensorFault-v0 [--seed S] [--iterations N] [--out DIR]
+        [--history-only | --innovation-steps]
 
 The agent is sb3-contrib's ``RecurrentPPO`` (``MlpLstmPolicy``) as a residual on ``lqr_integral``
 (:mod:`train.residual`); its first two actions shift the LQR integrators' input. The shift that
