@@ -127,7 +127,8 @@ DISTILL_ITERATIONS = 12
 def _distill_jobs() -> list[Job]:
     """The recurrent residual on lqr_integral that infers the sensor fault's innovation (sensor ids).
 
-    Then the ablation with the innovation's last step in the observation (seed 0, rigid).
+    Then two ablations (seed 0, rigid): the innovation's last step in the observation, and
+    training episodes as long as the longest validation episode (200 s).
     """
     jobs = [
         Job(f"recurrent_residual_{short}_s{seed}", "distill", env, seed, DISTILL_ITERATIONS, residual=True)
@@ -137,6 +138,8 @@ def _distill_jobs() -> list[Job]:
     ]
     env = "HypersonicSensorFault-v0"
     name, extra = "ablation_recurrent_residual_innovation_steps_rigid_sensor_s0", ("--innovation-steps",)
+    jobs.append(Job(name, "distill", env, 0, DISTILL_ITERATIONS, residual=True, extra=extra))
+    name, extra = "ablation_recurrent_residual_200s_episodes_rigid_sensor_s0", ("--episode-s", "200")
     jobs.append(Job(name, "distill", env, 0, DISTILL_ITERATIONS, residual=True, extra=extra))
     return jobs
 

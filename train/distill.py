@@ -1,7 +1,7 @@
 """A recurrent residual that infers a sensor fault's effect from history, taught by DAgger.
 
     python -m train.distill --env HypersonicSensorFault-v0 [--seed S] [--iterations N] [--out DIR]
-        [--history-only | --innovation-steps]
+        [--history-only | --innovation-steps] [--episode-s S]
 
 The agent is sb3-contrib's ``RecurrentPPO`` (``MlpLstmPolicy``) as a residual on ``lqr_integral``
 (:mod:`train.residual`); its first two actions shift the LQR integrators' input. The shift that
@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import signal
 import time
 from dataclasses import asdict, dataclass
@@ -64,6 +65,8 @@ class DistillArgs:
     """Hyper-parameter file; default train/hyperparams/distill.yml."""
     innovation_steps: bool | None = None
     """Observe the innovation's last step (``ResidualLaw(innovation_steps=...)``); None: the file's."""
+    episode_s: float | None = None
+    """Training episode length (s), each row flying one per iteration; None: the file's."""
 
 
 def _vec_env_wrapper() -> type:
@@ -237,6 +240,16 @@ def _settings(args: DistillArgs) -> dict[str, Any]:
     return load_hyperparams(TrainArgs(env=args.env, config=str(path)))
 
 
+def _set_episode_length(hp: dict[str, Any], episode_s: float, control_dt: float) -> None:
+    """Training episodes of ``episode_s`` seconds: the training distribution's and the rollout's length."""
+    steps = round(episode_s / control_dt)
+    if not (math.isfinite(episode_s) and steps >= 1):
+        raise ValueError(f"episode_s={episode_s!r} is not allowed; allowed: at least one control period")
+    (wrapper,) = [w for w in hp["env_wrapper"] if "train.training_env.TrainingDistribution" in w]
+    wrapper["train.training_env.TrainingDistribution"]["episode_s"] = float(episode_s)
+    hp["distill"]["rollout_steps"] = steps
+
+
 def _set_aside_unfinished(out: Path) -> None:
     """A finished run is refused; an interrupted one moves to ``out/interrupted``.
 
@@ -290,6 +303,8 @@ def distill(args: DistillArgs) -> Path:
     if args.env not in hv_envs.ENV_IDS or target_of(args.env) != "sensor":
         raise ValueError(f"env={args.env!r} is not allowed; allowed: the sensor-fault ids")
     hp = _settings(args)
+    if args.episode_s is not None:
+        _set_episode_length(hp, args.episode_s, gym.make(args.env).unwrapped.task.control_dt)
     raw_hp = json.loads(json.dumps(hp, default=str))
     settings = dict(hp.pop("distill"))
     iterations = int(args.iterations if args.iterations is not None else settings["iterations"])
@@ -422,8 +437,9 @@ def main(argv: list[str] | None = None) -> None:
                        help="withhold the innovation's last step: raw observations only")  # fmt: skip
     steps.add_argument("--innovation-steps", dest="innovation_steps", action="store_const", const=True,
                        help="observe the innovation's last step")  # fmt: skip
+    parser.add_argument("--episode-s", type=float, default=None, help="training episode length (s)")
     a = parser.parse_args(argv)
-    print(distill(DistillArgs(a.env, a.seed, a.iterations, a.out, a.config, a.innovation_steps)))
+    print(distill(DistillArgs(a.env, a.seed, a.iterations, a.out, a.config, a.innovation_steps, a.episode_s)))
 
 
 if __name__ == "__main__":

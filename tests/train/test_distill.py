@@ -97,3 +97,14 @@ def test_a_finished_run_is_refused_and_an_interrupted_one_set_aside(tmp_path):
     (run / "config.json").write_text(json.dumps({"finished": True}))
     with pytest.raises(ValueError, match="holds a finished run"):
         _set_aside_unfinished(run)
+
+
+def test_the_episode_length_sets_the_training_distribution_and_one_episode_per_rollout():
+    from train.distill import _set_episode_length, _settings
+
+    hp = _settings(DistillArgs(ID))
+    _set_episode_length(hp, 200.0, 0.05)
+    assert hp["env_wrapper"][0]["train.training_env.TrainingDistribution"]["episode_s"] == 200.0
+    assert hp["distill"]["rollout_steps"] == 4000
+    with pytest.raises(ValueError, match="episode_s=0.01"):
+        _set_episode_length(hp, 0.01, 0.05)

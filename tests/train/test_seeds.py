@@ -85,3 +85,17 @@ def test_validation_sets_hold_validation_scenarios_only():
     for names in VALIDATION_SETS.values():
         assert names and all(SCENARIOS[n].family == "validation" for n in names)
     assert not set(VALIDATION_SEEDS) & {0, 1, 2}  # the leaderboard's seeds
+
+
+def test_campaign_runs_get_one_numba_and_one_openmp_thread_unless_the_user_set_them(tmp_path, monkeypatch):
+    import subprocess
+
+    from train import campaign
+
+    seen = []
+    monkeypatch.setattr(subprocess, "call", lambda cmd, stdout, stderr, env: seen.append(env) or 0)
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    monkeypatch.setenv("OMP_NUM_THREADS", "2")
+    name, code, _ = campaign._run_one(JOBS[0], tmp_path)
+    assert (name, code) == (JOBS[0].name, 0)
+    assert seen[0]["NUMBA_NUM_THREADS"] == "1" and seen[0]["OMP_NUM_THREADS"] == "2"
