@@ -12,9 +12,9 @@ Per-vehicle episodes: ``reset(options=...)`` takes the single env's keys for eve
 episode; an ``episode_sampler`` keyword draws every (auto)reset's options per row, which is how
 the fault-randomized training distribution runs batched. ``infos`` carry the single env's keys
 as ``(N, ...)`` arrays with Gymnasium's ``_key`` masks; ``info["faults"]`` is a dict of
-``(N, F)`` arrays over each row's fault slots. Every array is a fresh copy, except the masks and
-the fault labels and onsets: those change only at a reset, and are shared read-only arrays that
-a reset replaces (never rewrites).
+``(N, F)`` arrays over each row's fault slots. Every array is a fresh copy, except the masks,
+the fault labels and onsets (they change only at a reset) and ``termination``: those are
+read-only, and shared until a reset or a departure replaces them (never rewrites them).
 """
 
 from __future__ import annotations

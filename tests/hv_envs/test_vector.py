@@ -301,6 +301,24 @@ def test_vector_infos_never_change_under_the_caller():
     for key, value in kept.items():
         np.testing.assert_array_equal(first[key], value)
     np.testing.assert_array_equal(onsets, kept_onsets)
-    for shared in (onsets, mask, first["faults"]["kind"]):
+    for shared in (onsets, mask, first["faults"]["kind"], first["termination"]):
         with pytest.raises(ValueError, match="read-only"):
             shared[0] = shared[1]
+
+
+def test_termination_strings_are_read_only_and_name_each_departure():
+    venv = gym.make_vec("HypersonicSensorFault-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                        scenario="nominal")  # fmt: skip
+    _, info = venv.reset(seed=0)
+    quiet = info["termination"]
+    actions = np.zeros((3, 2), dtype=np.float32)
+    actions[1] = (1.0, -1.0)  # full throttle, elevator hard over: vehicle 1 departs
+    for _ in range(400):
+        _, _, terminated, _, info = venv.step(actions)
+        if terminated.any():
+            break
+    assert terminated.tolist() == [False, True, False]
+    assert info["termination"][0] is None and isinstance(info["termination"][1], str)
+    assert all(t is None for t in quiet)  # the shared all-None array was never written
+    with pytest.raises(ValueError, match="read-only"):
+        info["termination"][0] = "x"
