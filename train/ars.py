@@ -66,7 +66,8 @@ class ARSArgs:
     """The law the linear policy acts on: a residual on ``"lqr_integral"`` or ``"lqr_dead_reckoning"``
     (:class:`baselines.dead_reckoning.DeadReckoningLQR`), or ``"none"`` (pure RL, ``M = 0`` holds trim)."""
     innovations: bool = False
-    """Give a residual :meth:`train.residual.ResidualLaw.innovation` (measured minus predicted h, V change)."""
+    """Observe :meth:`train.residual.ResidualLaw.innovation` (measured minus predicted h, V change); a pure
+    policy (``base="none"``) also the dead-reckoned error integral (:class:`train.residual.DirectLaw`)."""
     seed: int = 0
     validate_every: int = 5
     out: str | None = None
@@ -84,8 +85,6 @@ class ARSArgs:
                 raise ValueError(f"{name} must be a finite number > 0, got {getattr(self, name)!r}")
         if self.base not in BASES:
             raise ValueError(f"base={self.base!r} is not allowed; allowed: {list(BASES)}")
-        if self.innovations and self.base == "none":
-            raise ValueError("innovations=True needs a residual base law (they extend the residual law's observation)")
         if self.env not in hv_envs.ENV_IDS:
             raise ValueError(f"env={self.env!r} is not a hv_envs id; allowed: {sorted(hv_envs.ENV_IDS)}")
 
@@ -158,7 +157,7 @@ def make_law(env: gym.Env, law: dict[str, Any]) -> Law:
     """The law a policy acts on, from its saved description (``base`` absent: ``lqr_integral``)."""
     base = law.get("base", "lqr_integral")
     if base == "none":
-        return DirectLaw(env)
+        return DirectLaw(env, innovations=bool(law.get("innovations", False)))
     return ResidualLaw(
         env,
         ref_bound=float(law["ref_bound"]),
@@ -263,7 +262,7 @@ def train(args: ARSArgs) -> Path:
 
 def _law_description(args: ARSArgs) -> dict[str, Any]:
     if args.base == "none":
-        return {"base": "none"}
+        return {"base": "none", "innovations": True} if args.innovations else {"base": "none"}
     bounds: dict[str, Any] = {"ref_bound": args.ref_bound, "input_bound": args.input_bound}
     if args.innovations:
         bounds["innovations"] = True
@@ -296,7 +295,7 @@ def main(argv: list[str] | None = None) -> None:
     for name in ("step_size", "noise", "ref_bound", "input_bound"):
         parser.add_argument(f"--{name.replace('_', '-')}", type=float, default=getattr(defaults, name))
     parser.add_argument("--base", default=defaults.base, choices=BASES, help="law the policy acts on")
-    parser.add_argument("--innovations", action="store_true", help="residual observes the h, V innovations")
+    parser.add_argument("--innovations", action="store_true", help="observe the h, V innovations")
     parser.add_argument("--out", default=None, help="run directory (default: runs/ars/ars_<kind>_<env>_s<seed>)")
     parser.add_argument("--resume", action="store_true", help="continue from the run directory's state.npz")
     a = vars(parser.parse_args(argv))

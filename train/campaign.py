@@ -96,6 +96,8 @@ def _main_jobs() -> list[Job]:
 #: reached 0.034 (rigid actuator id, seed 0; chosen on validation only).
 ARS_LINEAR = ("--base", "none", "--noise", "0.05", "--step-size", "0.05", "--validate-every", "10")
 ARS_LINEAR_ITERATIONS = 400
+#: The same, observing the dead reckoning's integral and innovations (sensor ids).
+ARS_LINEAR_OBSERVER = (*ARS_LINEAR, "--innovations")
 
 
 #: Residual on lqr_dead_reckoning, observing the innovations (sensor ids: the actuator ids' faults
@@ -145,10 +147,17 @@ def _distill_jobs() -> list[Job]:
 
 
 def _linear_jobs() -> list[Job]:
-    return [
+    """Pure ARS on every id; on the sensor ids also observing the dead reckoning's integral and innovations."""
+    jobs = [
         Job(f"ars_linear_{short}_s{seed}", "ars", env, seed, ARS_LINEAR_ITERATIONS, extra=ARS_LINEAR)
         for seed in SEEDS
         for env, short in SHORT.items()
+    ]
+    return jobs + [
+        Job(f"ars_linear_dr_{short}_s{seed}", "ars", env, seed, ARS_LINEAR_ITERATIONS, extra=ARS_LINEAR_OBSERVER)
+        for seed in SEEDS
+        for env, short in SHORT.items()
+        if "Sensor" in env
     ]
 
 

@@ -290,8 +290,11 @@ def policy_spec(name: str) -> PolicySpec:
 
         env_id = config["args"]["env"]
         vehicle = gym.make(env_id).unwrapped.vehicle.name
-        base = (config.get("law") or {}).get("base", "lqr_integral")
+        law = config.get("law") or {}
+        base = law.get("base", "lqr_integral")
         kind = f"linear residual on {base}" if config.get("residual") else "linear policy"
+        if not config.get("residual") and law.get("innovations"):
+            kind += " observing the dead reckoning's integral and innovations"
         return PolicySpec(
             name, f"ARS {kind} ({env_id})", dict(config["env_kwargs"]), (vehicle,),
             kind="rl", env_ids=(env_id,),

@@ -135,10 +135,20 @@ class ResidualLaw:
         """The env action for the env observation ``obs`` and the agent's action; advances ``z``."""
         residual = np.clip(np.asarray(residual, dtype=float).reshape(obs.shape[0], self.n_act), -1.0, 1.0)
         x = self._scaled_state(obs)
-        e = np.asarray(obs, dtype=float)[:, self.e_index] * self.e_gain
         p = len(self.e_index)
         u = np.clip(-x @ self.kx.T - self.z @ self.ki.T + self.input_bound * residual[:, p:], -1.0, 1.0)
-        shift = self.ref_bound * residual[:, :p]
+        self.advance(obs, u, self.ref_bound * residual[:, :p], x)
+        return u.astype(np.float32)
+
+    def advance(self, obs: np.ndarray, u: np.ndarray, shift: np.ndarray, x: np.ndarray | None = None) -> None:
+        """One step of the law's state: ``z += dt (e_s - shift [- innovation])``, the dead reckoning with ``u``.
+
+        ``obs`` ``(N, m)`` the env observation, ``u`` ``(N, n_u)`` the applied normalized input,
+        ``shift`` ``(N, 2)`` the integrator-input shift (scaled units), ``x`` the scaled state if
+        already computed.
+        """
+        x = self._scaled_state(obs) if x is None else x
+        e = np.asarray(obs, dtype=float)[:, self.e_index] * self.e_gain
         if self._reckons:
             innovation = self.reckoner.innovation(x)
             self.last_innovation = innovation
@@ -146,7 +156,6 @@ class ResidualLaw:
                 shift = shift + innovation
             self.reckoner.advance(x, u)
         self.z = self.z + self.dt * (e - shift)
-        return u.astype(np.float32)
 
 
 class DirectLaw:
@@ -156,24 +165,47 @@ class DirectLaw:
     ----------
     env : gymnasium.Env
         A single env of the training's id and kwargs.
+    innovations : bool
+        Extend the observation with features of an observer, not a control law: the dead-reckoned
+        error integral ``z = integral(e_s - nu) dt`` (``z / 10 s``) and the innovation ``nu``
+        (:meth:`ResidualLaw.innovation`, measured minus dead-reckoned ``[h, V]`` change), both
+        computed from the measurements and the agent's own applied actions. They make a sensor
+        gain on h, V observable to a memoryless policy, which still learns every gain itself
+        (``M = 0`` holds trim); the same columns as a ``lqr_dead_reckoning`` residual's.
     """
 
-    def __init__(self, env: gym.Env) -> None:
-        self.n_obs = int(np.prod(env.observation_space.shape))
+    def __init__(self, env: gym.Env, innovations: bool = False) -> None:
+        self.innovations = bool(innovations)
         self.n_act = int(np.prod(env.action_space.shape))
-        self.z = np.zeros((0, 0))
+        # the residual law's scaled reading and integral, its gains never used (no base action)
+        self._observer = ResidualLaw(env, 0.0, 0.0, innovations=True, dead_reckoning=True) if innovations else None
+        self.n_obs = self._observer.n_obs if self._observer else int(np.prod(env.observation_space.shape))
+        self._empty = np.zeros((0, 0))
+
+    @property
+    def z(self) -> np.ndarray:
+        """The observer's integral ``(N, 2)`` (``(N, 0)`` without innovations): the batch the law is sized to."""
+        return self._observer.z if self._observer else self._empty
 
     def reset(self, n: int, rows: np.ndarray | None = None) -> None:
-        """Size the (empty) law state to a batch of ``n``."""
-        self.z = np.zeros((n, 0))
+        """Size the law state to a batch of ``n``; restart the observer on ``rows`` (all if ``None``)."""
+        if self._observer:
+            self._observer.reset(n, rows)
+        else:
+            self._empty = np.zeros((n, 0))
 
     def observe(self, obs: np.ndarray, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
-        """The env's observation, ``(K, m) -> (K, m)``."""
+        """The env's observation ``(K, m) -> (K, m)``, with innovations ``(K, m + 4)``."""
+        if self._observer:
+            return self._observer.observe(obs, rows)
         return np.asarray(obs, dtype=np.float32)
 
     def act(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
-        """The agent's action clipped to ``[-1, 1]``, ``(K, n_act)``."""
-        return np.clip(np.asarray(action, dtype=float).reshape(obs.shape[0], self.n_act), -1.0, 1.0).astype(np.float32)
+        """The agent's action clipped to ``[-1, 1]``, ``(K, n_act)``; advances the observer with it."""
+        u = np.clip(np.asarray(action, dtype=float).reshape(obs.shape[0], self.n_act), -1.0, 1.0)
+        if self._observer:
+            self._observer.advance(obs, u, np.zeros((obs.shape[0], 2)))
+        return u.astype(np.float32)
 
 
 def _vec_env_wrapper() -> type:

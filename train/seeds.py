@@ -229,6 +229,7 @@ def ship(runs: list[Path], name: str, workers: int = 1, records: dict[str, Any] 
         "vehicle": gym.make(env_id).unwrapped.vehicle.name,
         "env_kwargs": config["env_kwargs"],
         "residual": residual,
+        "law": config.get("law"),
         "seed": config["args"]["seed"],
         "seeds": [json.loads((r / "config.json").read_text())["args"]["seed"] for r in runs],
         "timesteps": int(chosen["timesteps"]),
@@ -263,6 +264,12 @@ def rewrite_card(name: str) -> Path:
     return ZOO_DIR / name / "README.md"
 
 
+_OBSERVER = (
+    "; its observation adds an observer's outputs, the dead-reckoned error integral and the h, V innovations"
+    " (train.residual.DirectLaw), no control law"
+)
+
+
 def _pure_ars(card: dict[str, Any]) -> bool:
     return card["algo"] == "ars" and not card["residual"]
 
@@ -277,7 +284,8 @@ def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
         "",
         f"- algorithm: {_ALGO_SOURCE.get(card['algo'], card['algo'] + ' (stable-baselines3)')}"
         + (f", residual law {card['residual']}" if card["residual"] else "")
-        + (", no base law (M = 0 holds trim; the env's own observation scaling)" if _pure_ars(card) else ""),
+        + (", no base law (M = 0 holds trim; the env's own observation scaling)" if _pure_ars(card) else "")
+        + (_OBSERVER if _pure_ars(card) and (card.get("law") or {}).get("innovations") else ""),
         f"- env kwargs: `{json.dumps(card['env_kwargs'])}`",
         f"- training: `python -m train.campaign` ({len(runs)} seeds); shipped seed {card['seed']}: "
         f"{card['run_timesteps']} steps in {(card['wall_time_s'] or 0) / 60:.1f} min "

@@ -81,17 +81,20 @@ def test_bad_arguments_raise(kwargs, match):
         ARSArgs(**{"directions": 8, "top": 4, **kwargs})
 
 
-def test_a_pure_policy_holds_trim_at_zero_and_saves_its_law(tmp_path, monkeypatch):
+@pytest.mark.parametrize("innovations", [False, True])
+def test_a_pure_policy_holds_trim_at_zero_and_saves_its_law(tmp_path, monkeypatch, innovations):
     import train.ars as ars
     from train.residual import DirectLaw
 
     monkeypatch.setattr(ars, "_episode_s", lambda env_id: 2.0)
-    out = train(_small(tmp_path, base="none"))
+    out = train(_small(tmp_path, base="none", innovations=innovations))
     config = json.loads((out / "config.json").read_text())
-    assert config["residual"] is None and config["law"] == {"base": "none"}
+    law = {"base": "none", "innovations": True} if innovations else {"base": "none"}
+    assert config["residual"] is None and config["law"] == law
     env = gym.make(ID, **KWARGS)
     agent = load_policy(out / "policy.npz", env)
-    assert isinstance(agent.law, DirectLaw)
+    assert isinstance(agent.law, DirectLaw) and agent.law.innovations == innovations
+    assert agent.model.weights.shape[1] == len(env.unwrapped.observation_names) + 1 + 4 * innovations
     obs, _ = env.reset(seed=0)
     zero = LinearResidual(np.zeros_like(agent.model.weights), agent.model.mean, agent.model.std)
     np.testing.assert_array_equal(ars.ResidualAgent(zero, agent.law, lambda o: o).predict(obs)[0], [0.0, 0.0])
@@ -100,7 +103,7 @@ def test_a_pure_policy_holds_trim_at_zero_and_saves_its_law(tmp_path, monkeypatc
 
 @pytest.mark.parametrize(
     ("kwargs", "match"),
-    [({"base": "pid"}, "base='pid' is not allowed"), ({"base": "none", "innovations": True}, "innovations=True")],
+    [({"base": "pid"}, "base='pid' is not allowed"), ({"top": 40}, "top=40 must be <= directions=32")],
 )
 def test_bad_law_arguments_raise(kwargs, match):
     with pytest.raises(ValueError, match=match):

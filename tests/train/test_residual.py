@@ -148,6 +148,28 @@ def test_the_innovation_is_the_gain_offset_of_the_altitude_and_a_zero_residual_i
     assert law.n_obs == len(env.unwrapped.observation_names) + 4
 
 
+def test_a_direct_law_with_innovations_observes_what_lqr_dead_reckoning_integrates_and_passes_the_action():
+    from baselines.dead_reckoning import DeadReckoningLQR
+    from train.residual import DirectLaw
+
+    env_id = "HypersonicSensorFault-v0"
+    env = gym.make(env_id, **KWARGS)  # default: h, V gains 0.5
+    law, plain = DirectLaw(env, innovations=True), DirectLaw(env)
+    law.reset(1)
+    pilot = DeadReckoningLQR(gym.make(env_id, **KWARGS))
+    obs, _ = env.reset(seed=0)
+    n = len(env.unwrapped.observation_names)
+    for step in range(600):
+        seen = law.observe(obs[None])[0]
+        np.testing.assert_array_equal(seen[:n], obs)
+        np.testing.assert_allclose(seen[n : n + 2] * 10.0, pilot._states[0]["integral"] if step else 0.0, atol=1e-6)
+        action = pilot.predict(obs, episode_start=np.array([step == 0]))[0]
+        np.testing.assert_array_equal(law.act(obs[None], action[None])[0], plain.act(obs[None], action[None])[0])
+        obs, _, terminated, _, _ = env.step(action)
+        assert not terminated
+    assert np.abs(seen[n : n + 4]).max() > 0.01 and law.n_obs == n + 4 and plain.n_obs == n
+
+
 def test_the_innovation_steps_sum_to_the_innovation_and_leave_the_action_alone():
     env_id = "HypersonicSensorFault-v0"
     env = gym.make(env_id, **KWARGS)  # default: h, V gains 0.5
