@@ -218,6 +218,8 @@ def ship(runs: list[Path], name: str, workers: int = 1, records: dict[str, Any] 
     residual = config.get("residual")
     base = (config.get("law") or {}).get("base", "lqr_integral")
     kind = f"residual {algo.upper()} on {base}" if residual else algo.upper()
+    if not residual and (config.get("law") or {}).get("innovations"):
+        kind += " observing the dead reckoning's integral and innovations"
     training = config.get("method") or "reward 'tracking'"
     import gymnasium as gym
 
