@@ -217,6 +217,10 @@ def _other_jobs() -> list[Job]:
     jobs.append(Job("ablation_ars_linear_step002_rigid_actuator_s0", "ars", env, 0, ARS_LINEAR_ITERATIONS, extra=small))
     for name, extra in ARS_ABLATION.items():
         jobs.append(Job(name, "ars", env, 0, 100, residual=True, extra=extra))
+    # the residual recipe run as long as the pure one (400 iterations), every seed of the rigid actuator id
+    for seed in SEEDS:
+        name = f"ablation_ars_residual_400it_rigid_actuator_s{seed}"
+        jobs.append(Job(name, "ars", env, seed, ARS_LINEAR_ITERATIONS, residual=True))
     # the first ARS recipe (ref_bound 0.3) on every id
     for e, short in SHORT.items():
         jobs.append(
