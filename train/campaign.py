@@ -221,6 +221,10 @@ def _other_jobs() -> list[Job]:
     for seed in SEEDS:
         name = f"ablation_ars_residual_400it_rigid_actuator_s{seed}"
         jobs.append(Job(name, "ars", env, seed, ARS_LINEAR_ITERATIONS, residual=True))
+    # more input authority for the residual (input_bound 0.2 -> 0.5), every seed of the rigid actuator id
+    for seed in SEEDS:
+        name = f"ablation_ars_residual_input05_rigid_actuator_s{seed}"
+        jobs.append(Job(name, "ars", env, seed, ARS_ITERATIONS, residual=True, extra=("--input-bound", "0.5")))
     # the first ARS recipe (ref_bound 0.3) on every id
     for e, short in SHORT.items():
         jobs.append(
