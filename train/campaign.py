@@ -167,12 +167,15 @@ OFF_POLICY_STEPS = 200_000
 
 
 def _off_policy_jobs() -> list[Job]:
-    """Seed 0 on every id (ablation rows; at this budget they depart on most test episodes)."""
-    return [
+    """Seed 0 on every id (ablation rows; at this budget they depart on most test episodes), then
+    both at 1M steps (the budget of the SAC flight-control anchors) on the rigid actuator id."""
+    jobs = [
         Job(f"{algo}_{short}_s0", algo, env, 0, OFF_POLICY_STEPS, eval_freq=25_000)
         for env, short in SHORT.items()
         for algo in ("td3", "sac")
     ]
+    env = "HypersonicActuatorFault-v0"
+    return jobs + [Job(f"ablation_{algo}_1m_rigid_actuator_s0", algo, env, 0, 1_000_000) for algo in ("td3", "sac")]
 
 
 #: ARS iterations of a shipped residual (each 2 x 32 x 2 episodes: 154k env steps rigid, 256k flexible).
