@@ -39,6 +39,8 @@ def test_campaign_trains_three_seeds_of_each_shipped_recipe_on_every_id():
         if "sensor" in short:
             assert {f"ars_residual_dr_{short}_s{s}" for s in SEEDS} <= names
             assert {f"recurrent_residual_{short}_s{s}" for s in SEEDS} <= names
+            dr = [j for j in JOBS if j.name in {f"ars_linear_dr_{short}_s{s}" for s in SEEDS}]
+            assert len(dr) == len(SEEDS) and all("--innovations" in j.extra for j in dr)
     assert all(j.residual == ("residual" in j.name or (j.algo == "ars" and "--base" not in j.extra)) for j in JOBS)
     assert all("--base" in j.extra and "none" in j.extra for j in JOBS if j.name.startswith("ars_linear"))
 
