@@ -167,8 +167,10 @@ OFF_POLICY_STEPS = 200_000
 
 
 def _off_policy_jobs() -> list[Job]:
-    """Seed 0 on every id (ablation rows; at this budget they depart on most test episodes), then
-    both at 1M steps (the budget of the SAC flight-control anchors) on the rigid actuator id."""
+    """Seed 0 on every id, 200k steps (ablation rows; they depart on most test episodes).
+
+    Then both at 1M steps (the budget of the SAC flight-control anchors) on the rigid actuator id.
+    """
     jobs = [
         Job(f"{algo}_{short}_s0", algo, env, 0, OFF_POLICY_STEPS, eval_freq=25_000)
         for env, short in SHORT.items()
@@ -228,6 +230,10 @@ def _other_jobs() -> list[Job]:
     for seed in SEEDS:
         name = f"ablation_ars_residual_input05_rigid_actuator_s{seed}"
         jobs.append(Job(name, "ars", env, seed, ARS_ITERATIONS, residual=True, extra=("--input-bound", "0.5")))
+    # four times the episodes per step (64 directions x 4 episodes) at the recipe's authority, every seed
+    for seed in SEEDS:
+        name, extra = f"ablation_ars_residual_64x4_rigid_actuator_s{seed}", ARS_ABLATION["ablation_ars_64x4"][:6]
+        jobs.append(Job(name, "ars", env, seed, ARS_ITERATIONS, residual=True, extra=extra))
     # the first ARS recipe (ref_bound 0.3) on every id
     for e, short in SHORT.items():
         jobs.append(
