@@ -40,10 +40,27 @@ from train.residual import DirectLaw, ResidualAgent, ResidualLaw
 from train.training_env import TrainingSampler
 from train.validation import ValidationLog, append_row, first_episodes, target_of, validation_score
 
-__all__ = ["ARSArgs", "BASES", "LinearResidual", "load_policy", "make_law", "train"]
+__all__ = [
+    "ARSArgs",
+    "BASES",
+    "OBSERVER_FEATURES",
+    "LinearResidual",
+    "load_policy",
+    "make_law",
+    "observes_dead_reckoning",
+    "train",
+]
 
 #: What an ARS linear policy can act on.
 BASES = ("lqr_integral", "lqr_dead_reckoning", "none")
+
+#: How cards and leaderboard descriptions name a pure policy with ``innovations=True``.
+OBSERVER_FEATURES = "observing the dead reckoning's integral and innovations"
+
+
+def observes_dead_reckoning(config: dict[str, Any]) -> bool:
+    """Whether a run's config (or a card) is a pure policy observing the dead reckoning (:class:`DirectLaw`)."""
+    return not config.get("residual") and bool((config.get("law") or {}).get("innovations"))
 
 
 @dataclass

@@ -201,6 +201,16 @@ ARS_ABLATION = {
 }
 
 
+#: The rigid actuator residual's covered held-out goal, every seed (iterations, arguments): run as
+#: long as the pure recipe, more input authority (input_bound 0.2 -> 0.5), and four times the
+#: episodes per step (64 directions x 4 episodes) at the recipe's authority.
+RESIDUAL_VARIANTS = {
+    "400it": (ARS_LINEAR_ITERATIONS, ()),
+    "input05": (ARS_ITERATIONS, ("--input-bound", "0.5")),
+    "64x4": (ARS_ITERATIONS, ARS_ABLATION["ablation_ars_64x4"][:6]),
+}
+
+
 def _other_jobs() -> list[Job]:
     env = "HypersonicActuatorFault-v0"
     jobs = [Job(name, "ppo", env, 0, 1_000_000, env_kwargs=kw) for name, kw in ABLATION.items()]
@@ -222,18 +232,10 @@ def _other_jobs() -> list[Job]:
     jobs.append(Job("ablation_ars_linear_step002_rigid_actuator_s0", "ars", env, 0, ARS_LINEAR_ITERATIONS, extra=small))
     for name, extra in ARS_ABLATION.items():
         jobs.append(Job(name, "ars", env, 0, 100, residual=True, extra=extra))
-    # the residual recipe run as long as the pure one (400 iterations), every seed of the rigid actuator id
-    for seed in SEEDS:
-        name = f"ablation_ars_residual_400it_rigid_actuator_s{seed}"
-        jobs.append(Job(name, "ars", env, seed, ARS_LINEAR_ITERATIONS, residual=True))
-    # more input authority for the residual (input_bound 0.2 -> 0.5), every seed of the rigid actuator id
-    for seed in SEEDS:
-        name = f"ablation_ars_residual_input05_rigid_actuator_s{seed}"
-        jobs.append(Job(name, "ars", env, seed, ARS_ITERATIONS, residual=True, extra=("--input-bound", "0.5")))
-    # four times the episodes per step (64 directions x 4 episodes) at the recipe's authority, every seed
-    for seed in SEEDS:
-        name, extra = f"ablation_ars_residual_64x4_rigid_actuator_s{seed}", ARS_ABLATION["ablation_ars_64x4"][:6]
-        jobs.append(Job(name, "ars", env, seed, ARS_ITERATIONS, residual=True, extra=extra))
+    for variant, (iterations, extra) in RESIDUAL_VARIANTS.items():
+        for seed in SEEDS:
+            name = f"ablation_ars_residual_{variant}_rigid_actuator_s{seed}"
+            jobs.append(Job(name, "ars", env, seed, iterations, residual=True, extra=extra))
     # the first ARS recipe (ref_bound 0.3) on every id
     for e, short in SHORT.items():
         jobs.append(

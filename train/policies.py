@@ -290,11 +290,11 @@ def policy_spec(name: str) -> PolicySpec:
 
         env_id = config["args"]["env"]
         vehicle = gym.make(env_id).unwrapped.vehicle.name
-        law = config.get("law") or {}
-        base = law.get("base", "lqr_integral")
+        from train.ars import OBSERVER_FEATURES, observes_dead_reckoning
+
+        base = (config.get("law") or {}).get("base", "lqr_integral")
         kind = f"linear residual on {base}" if config.get("residual") else "linear policy"
-        if not config.get("residual") and law.get("innovations"):
-            kind += " observing the dead reckoning's integral and innovations"
+        kind += f" {OBSERVER_FEATURES}" if observes_dead_reckoning(config) else ""
         return PolicySpec(
             name, f"ARS {kind} ({env_id})", dict(config["env_kwargs"]), (vehicle,),
             kind="rl", env_ids=(env_id,),

@@ -140,11 +140,11 @@ class ResidualLaw:
         self.advance(obs, u, self.ref_bound * residual[:, :p], x)
         return u.astype(np.float32)
 
-    def advance(self, obs: np.ndarray, u: np.ndarray, shift: np.ndarray, x: np.ndarray | None = None) -> None:
+    def advance(self, obs: np.ndarray, u: np.ndarray, shift: np.ndarray | float, x: np.ndarray | None = None) -> None:
         """One step of the law's state: ``z += dt (e_s - shift [- innovation])``, the dead reckoning with ``u``.
 
         ``obs`` ``(N, m)`` the env observation, ``u`` ``(N, n_u)`` the applied normalized input,
-        ``shift`` ``(N, 2)`` the integrator-input shift (scaled units), ``x`` the scaled state if
+        ``shift`` ``(N, 2)`` (or a scalar) the integrator-input shift (scaled units), ``x`` the scaled state if
         already computed.
         """
         x = self._scaled_state(obs) if x is None else x
@@ -204,7 +204,7 @@ class DirectLaw:
         """The agent's action clipped to ``[-1, 1]``, ``(K, n_act)``; advances the observer with it."""
         u = np.clip(np.asarray(action, dtype=float).reshape(obs.shape[0], self.n_act), -1.0, 1.0)
         if self._observer:
-            self._observer.advance(obs, u, np.zeros((obs.shape[0], 2)))
+            self._observer.advance(obs, u, 0.0)
         return u.astype(np.float32)
 
 

@@ -218,8 +218,9 @@ def ship(runs: list[Path], name: str, workers: int = 1, records: dict[str, Any] 
     residual = config.get("residual")
     base = (config.get("law") or {}).get("base", "lqr_integral")
     kind = f"residual {algo.upper()} on {base}" if residual else algo.upper()
-    if not residual and (config.get("law") or {}).get("innovations"):
-        kind += " observing the dead reckoning's integral and innovations"
+    from train.ars import OBSERVER_FEATURES, observes_dead_reckoning
+
+    kind += f" {OBSERVER_FEATURES}" if observes_dead_reckoning(config) else ""
     training = config.get("method") or "reward 'tracking'"
     import gymnasium as gym
 
@@ -277,6 +278,8 @@ def _pure_ars(card: dict[str, Any]) -> bool:
 
 
 def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
+    from train.ars import observes_dead_reckoning
+
     s = card["summary"]
     lqr = s["lqr_integral"]
     lines = [
@@ -287,7 +290,7 @@ def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
         f"- algorithm: {_ALGO_SOURCE.get(card['algo'], card['algo'] + ' (stable-baselines3)')}"
         + (f", residual law {card['residual']}" if card["residual"] else "")
         + (", no base law (M = 0 holds trim; the env's own observation scaling)" if _pure_ars(card) else "")
-        + (_OBSERVER if _pure_ars(card) and (card.get("law") or {}).get("innovations") else ""),
+        + (_OBSERVER if observes_dead_reckoning(card) else ""),
         f"- env kwargs: `{json.dumps(card['env_kwargs'])}`",
         f"- training: `python -m train.campaign` ({len(runs)} seeds); shipped seed {card['seed']}: "
         f"{card['run_timesteps']} steps in {(card['wall_time_s'] or 0) / 60:.1f} min "

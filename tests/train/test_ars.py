@@ -103,7 +103,7 @@ def test_a_pure_policy_holds_trim_at_zero_and_saves_its_law(tmp_path, monkeypatc
 
 @pytest.mark.parametrize(
     ("kwargs", "match"),
-    [({"base": "pid"}, "base='pid' is not allowed"), ({"top": 40}, "top=40 must be <= directions=32")],
+    [({"base": "pid"}, "base='pid' is not allowed"), ({"env": "Pendulum-v1"}, "env='Pendulum-v1' is not a hv_envs id")],
 )
 def test_bad_law_arguments_raise(kwargs, match):
     with pytest.raises(ValueError, match=match):
