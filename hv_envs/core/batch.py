@@ -79,6 +79,16 @@ def _config_arrays(config: TaskConfig) -> tuple[np.ndarray, np.ndarray]:
     return ci, cf
 
 
+def _kernel_array(values: Any) -> np.ndarray:
+    """A writable C-contiguous float64 copy of ``values``, for the compiled kernels.
+
+    numba compiles one machine-code version per combination of array flags (a full compile of
+    the step takes minutes on a fresh install), and an unpickled array is always writable: every
+    configuration array is a writable copy, so that all envs, pickled or not, share one version.
+    """
+    return np.array(values, dtype=np.float64, order="C")
+
+
 class BatchCore:
     """Episode state of ``num_rows`` vehicles and the one implementation of reset, step and info.
 
@@ -114,13 +124,13 @@ class BatchCore:
         self.num_rows = n = num_rows
         self._parallel = parallel
         vehicle, trim = config.vehicle, config.trim_point
-        self._x_trim = np.ascontiguousarray(trim.x, dtype=float)
-        self._u_trim = np.ascontiguousarray(trim.u, dtype=float)
-        self._packed = vehicle.params.packed
-        self._lin_a = np.ascontiguousarray(config.linear_model.A)
-        self._lin_b = np.ascontiguousarray(config.linear_model.B)
-        self._etd = np.ascontiguousarray(config.etd)
-        self._inv_scales = 1.0 / np.asarray(config.layout.scales)
+        self._x_trim = _kernel_array(trim.x)
+        self._u_trim = _kernel_array(trim.u)
+        self._packed = _kernel_array(vehicle.params.packed)
+        self._lin_a = _kernel_array(config.linear_model.A)
+        self._lin_b = _kernel_array(config.linear_model.B)
+        self._etd = _kernel_array(config.etd)
+        self._inv_scales = _kernel_array(1.0 / np.asarray(config.layout.scales))
         self._ci, self._cf = _config_arrays(config)
         self.x = np.tile(self._x_trim, (n, 1))
         self.measured = self.x.copy()

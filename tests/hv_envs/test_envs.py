@@ -140,6 +140,20 @@ def test_pickle_round_trip_mid_episode(env_id):
     assert r1 == r2
 
 
+def test_every_env_runs_one_compiled_version_of_the_step():
+    """numba compiles per combination of argument types and flags, minutes each on a fresh install."""
+    from hv_envs.core.kernel import step_rows, step_rows_serial
+
+    envs = [gym.make(i, **kw) for i in ALL_ENV_IDS for kw in ({}, {"plant": "linear"})]
+    envs += [pickle.loads(pickle.dumps(env)) for env in envs]
+    vector = [gym.make_vec(i, num_envs=2, vectorization_mode="vector_entry_point") for i in ALL_ENV_IDS]
+    for env in envs + vector:
+        env.reset(seed=0)
+        env.step(env.action_space.sample())
+    assert len(step_rows_serial.signatures) == 1
+    assert len(step_rows.signatures) == 1
+
+
 @pytest.mark.parametrize("mode", ["sync", "async"])
 @pytest.mark.parametrize("env_id", ALL_ENV_IDS)
 def test_make_vec(env_id, mode):
