@@ -202,12 +202,14 @@ ARS_ABLATION = {
 
 
 #: The rigid actuator residual's covered held-out goal, every seed (iterations, arguments): run as
-#: long as the pure recipe, more input authority (input_bound 0.2 -> 0.5), and four times the
-#: episodes per step (64 directions x 4 episodes) at the recipe's authority.
+#: long as the pure recipe, more input authority (input_bound 0.2 -> 0.5), four times the
+#: episodes per step (64 directions x 4 episodes) at the recipe's authority, and the innovations
+#: of a model fed the commanded input as features (an actuator fault shows in them).
 RESIDUAL_VARIANTS = {
     "400it": (ARS_LINEAR_ITERATIONS, ()),
     "input05": (ARS_ITERATIONS, ("--input-bound", "0.5")),
     "64x4": (ARS_ITERATIONS, ARS_ABLATION["ablation_ars_64x4"][:6]),
+    "innovations": (ARS_ITERATIONS, ("--innovations",)),
 }
 
 
