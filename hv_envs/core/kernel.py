@@ -143,21 +143,20 @@ def _linear_rhs(x, u, a, b, x_trim, u_trim, t, dist, out):
 
 @njit(cache=True, inline="always")
 def _integrate_linear_row(xr, ur, a, b, x_trim, u_trim, t0, dt, n_sub, dist, k1, k2, k3, k4, tmp):
-    """RK4 sub-steps of the linearization, in place on ``xr``."""
+    """RK4 sub-steps of the linearization, in place on ``xr`` (stages in one loop, as in ``_integrate_row``)."""
     n = xr.shape[0]
     half = 0.5 * dt
     for s in range(n_sub):
         t = t0 + s * dt
-        _linear_rhs(xr, ur, a, b, x_trim, u_trim, t, dist, k1)
-        for i in range(n):
-            tmp[i] = xr[i] + half * k1[i]
-        _linear_rhs(tmp, ur, a, b, x_trim, u_trim, t + half, dist, k2)
-        for i in range(n):
-            tmp[i] = xr[i] + half * k2[i]
-        _linear_rhs(tmp, ur, a, b, x_trim, u_trim, t + half, dist, k3)
-        for i in range(n):
-            tmp[i] = xr[i] + dt * k3[i]
-        _linear_rhs(tmp, ur, a, b, x_trim, u_trim, t + dt, dist, k4)
+        for stage in range(4):
+            src = xr if stage == 0 else tmp
+            k = k1 if stage == 0 else (k2 if stage == 1 else (k3 if stage == 2 else k4))
+            ts = t if stage == 0 else (t + dt if stage == 3 else t + half)
+            _linear_rhs(src, ur, a, b, x_trim, u_trim, ts, dist, k)
+            if stage < 3:
+                c = dt if stage == 2 else half
+                for i in range(n):
+                    tmp[i] = xr[i] + c * k[i]
         for i in range(n):
             xr[i] += dt / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
 

@@ -158,31 +158,29 @@ def disturbance_into(code, scale, in_deg, start, length, t, v_trim, out):
 
 @njit(cache=True, inline="always")
 def _integrate_row(xr, ur, p, t0, dt, n_sub, dist, k1, k2, k3, k4, tmp):
-    """RK4 sub-steps of one vehicle, in place on ``xr``."""
+    """RK4 sub-steps of one vehicle, in place on ``xr``.
+
+    The four stages are one loop, so that numba inlines the derivative once rather than four
+    times (the inlined copies made the first compile of the step minutes long); the arithmetic
+    is that of the written-out stages, bit for bit.
+    """
     n = xr.shape[0]
     code = int(dist[0])
     half = 0.5 * dt
     in_deg = dist[2] > 0.5
     for s in range(n_sub):
         t = t0 + s * dt
-        _derivative_row(xr, ur, p, k1)
-        if code:
-            _disturbance_row(code, dist[1], in_deg, dist[3], dist[4], t, dist[5], k1)
-        for i in range(n):
-            tmp[i] = xr[i] + half * k1[i]
-        _derivative_row(tmp, ur, p, k2)
-        if code:
-            _disturbance_row(code, dist[1], in_deg, dist[3], dist[4], t + half, dist[5], k2)
-        for i in range(n):
-            tmp[i] = xr[i] + half * k2[i]
-        _derivative_row(tmp, ur, p, k3)
-        if code:
-            _disturbance_row(code, dist[1], in_deg, dist[3], dist[4], t + half, dist[5], k3)
-        for i in range(n):
-            tmp[i] = xr[i] + dt * k3[i]
-        _derivative_row(tmp, ur, p, k4)
-        if code:
-            _disturbance_row(code, dist[1], in_deg, dist[3], dist[4], t + dt, dist[5], k4)
+        for stage in range(4):
+            src = xr if stage == 0 else tmp
+            k = k1 if stage == 0 else (k2 if stage == 1 else (k3 if stage == 2 else k4))
+            ts = t if stage == 0 else (t + dt if stage == 3 else t + half)
+            _derivative_row(src, ur, p, k)
+            if code:
+                _disturbance_row(code, dist[1], in_deg, dist[3], dist[4], ts, dist[5], k)
+            if stage < 3:
+                c = dt if stage == 2 else half
+                for i in range(n):
+                    tmp[i] = xr[i] + c * k[i]
         for i in range(n):
             xr[i] += dt / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
 
@@ -224,25 +222,26 @@ def _integrate_etd_row(xr, ur, p, t0, h, n_sub, dist, c, nu, na, nb, nc, ya, yb,
     The elastic modes' linear part is propagated exactly by the matrices ``c`` (6, m, m) of
     :func:`hv_envs.models.integrators.etdrk4_coefficients` (``E, E2, Q, F1, F2, F3`` over the
     ``m`` elastic states); on the rigid states (no linear part) the scheme is classical RK4.
+    The four stages are one loop for the compile's sake, as in :func:`_integrate_row`.
     """
     m = xr.shape[0] - 5
     half = 0.5 * h
     w = h / 6.0
     for s in range(n_sub):
         t = t0 + s * h
-        _residual_row(xr, ur, p, t, dist, nu)
-        for i in range(5):
-            ya[i] = xr[i] + half * nu[i]
-        _modal_stage(c, xr, nu, 1.0, nu, 0.0, ya)
-        _residual_row(ya, ur, p, t + half, dist, na)
-        for i in range(5):
-            yb[i] = xr[i] + half * na[i]
-        _modal_stage(c, xr, na, 1.0, na, 0.0, yb)
-        _residual_row(yb, ur, p, t + half, dist, nb)
-        for i in range(5):
-            yc[i] = xr[i] + h * nb[i]
-        _modal_stage(c, ya, nb, 2.0, nu, -1.0, yc)
-        _residual_row(yc, ur, p, t + h, dist, nc)
+        for stage in range(4):
+            src = xr if stage == 0 else (ya if stage == 1 else (yb if stage == 2 else yc))
+            out = nu if stage == 0 else (na if stage == 1 else (nb if stage == 2 else nc))
+            _residual_row(src, ur, p, t if stage == 0 else (t + h if stage == 3 else t + half), dist, out)
+            if stage < 3:
+                nxt = ya if stage == 0 else (yb if stage == 1 else yc)
+                step = h if stage == 2 else half
+                for i in range(5):
+                    nxt[i] = xr[i] + step * out[i]
+                if stage < 2:
+                    _modal_stage(c, xr, out, 1.0, out, 0.0, nxt)
+                else:
+                    _modal_stage(c, ya, out, 2.0, nu, -1.0, nxt)
         for i in range(m):  # the elastic update reads the old state: into ya, then copy
             acc = 0.0
             for j in range(m):
