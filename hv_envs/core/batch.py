@@ -83,7 +83,7 @@ def _kernel_array(values: Any) -> np.ndarray:
     """A writable C-contiguous float64 copy of ``values``, for the compiled kernels.
 
     numba compiles one machine-code version per combination of array flags (a full compile of
-    the step takes minutes on a fresh install), and an unpickled array is always writable: every
+    the step takes one to two minutes on a fresh install), and an unpickled array is always writable: every
     configuration array is a writable copy, so that all envs, pickled or not, share one version.
     """
     return np.array(values, dtype=np.float64, order="C")

@@ -238,10 +238,9 @@ def _integrate_etd_row(xr, ur, p, t0, h, n_sub, dist, c, nu, na, nb, nc, ya, yb,
                 step = h if stage == 2 else half
                 for i in range(5):
                     nxt[i] = xr[i] + step * out[i]
-                if stage < 2:
-                    _modal_stage(c, xr, out, 1.0, out, 0.0, nxt)
-                else:
-                    _modal_stage(c, ya, out, 2.0, nu, -1.0, nxt)
+                last = stage == 2  # the third stage's elastic part: E2 ya + Q (2 N_b - N_u)
+                base, a1, f2, a2 = (ya, 2.0, nu, -1.0) if last else (xr, 1.0, out, 0.0)
+                _modal_stage(c, base, out, a1, f2, a2, nxt)
         for i in range(m):  # the elastic update reads the old state: into ya, then copy
             acc = 0.0
             for j in range(m):
