@@ -85,6 +85,8 @@ class ARSArgs:
     innovations: bool = False
     """Observe :meth:`train.residual.ResidualLaw.innovation` (measured minus predicted h, V change); a pure
     policy (``base="none"``) also the dead-reckoned error integral (:class:`train.residual.DirectLaw`)."""
+    episode_s: float | None = None
+    """Training episode length, s (``None``: 60 s rigid, 100 s flexible, the campaign's recipe)."""
     seed: int = 0
     validate_every: int = 5
     out: str | None = None
@@ -100,6 +102,8 @@ class ARSArgs:
         for name in ("step_size", "noise"):
             if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {getattr(self, name)!r}")
+        if self.episode_s is not None and not (np.isfinite(self.episode_s) and self.episode_s > 0):
+            raise ValueError(f"episode_s must be a finite number > 0 or None, got {self.episode_s!r}")
         if self.base not in BASES:
             raise ValueError(f"base={self.base!r} is not allowed; allowed: {list(BASES)}")
         if self.env not in hv_envs.ENV_IDS:
@@ -126,8 +130,10 @@ def _env_kwargs(env_id: str) -> dict[str, Any]:
     return default_env_kwargs(env_id)
 
 
-def _episode_s(env_id: str) -> float:
-    return 100.0 if env_id.startswith("Flexible") else 60.0
+def _episode_s(args: ARSArgs) -> float:
+    if args.episode_s is not None:
+        return args.episode_s
+    return 100.0 if args.env.startswith("Flexible") else 60.0
 
 
 Law = ResidualLaw | DirectLaw
@@ -206,7 +212,7 @@ def train(args: ARSArgs) -> Path:
     env_kwargs = _env_kwargs(args.env)
     bounds = _law_description(args)
     law = make_law(gym.make(args.env, **env_kwargs), bounds)
-    sampler = TrainingSampler(target_of(args.env), _episode_s(args.env))
+    sampler = TrainingSampler(target_of(args.env), _episode_s(args))
     n_rows = 2 * args.directions * args.episodes
     venv = gym.make_vec(
         args.env, num_envs=n_rows, vectorization_mode="vector_entry_point", episode_sampler=sampler, **env_kwargs
@@ -311,6 +317,9 @@ def main(argv: list[str] | None = None) -> None:
         parser.add_argument(f"--{name.replace('_', '-')}", type=int, default=getattr(defaults, name))
     for name in ("step_size", "noise", "ref_bound", "input_bound"):
         parser.add_argument(f"--{name.replace('_', '-')}", type=float, default=getattr(defaults, name))
+    parser.add_argument(
+        "--episode-s", type=float, default=None, help="training episode length, s (default: 60 rigid, 100 flexible)"
+    )
     parser.add_argument("--base", default=defaults.base, choices=BASES, help="law the policy acts on")
     parser.add_argument("--innovations", action="store_true", help="observe the h, V innovations")
     parser.add_argument("--out", default=None, help="run directory (default: runs/ars/ars_<kind>_<env>_s<seed>)")

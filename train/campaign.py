@@ -86,7 +86,10 @@ def _main_jobs() -> list[Job]:
     jobs = []
     for seed in SEEDS:
         for env, short in SHORT.items():
-            jobs.append(Job(f"ars_residual_{short}_s{seed}", "ars", env, seed, ARS_ITERATIONS, residual=True))
+            extra = RESIDUAL_RECIPE.get(env, ())
+            jobs.append(
+                Job(f"ars_residual_{short}_s{seed}", "ars", env, seed, ARS_ITERATIONS, residual=True, extra=extra)
+            )
             jobs.append(Job(f"ppo_{short}_s{seed}", "ppo", env, seed, 1_000_000))
     return jobs
 
@@ -204,13 +207,19 @@ ARS_ABLATION = {
 #: The rigid actuator residual's covered held-out goal, every seed (iterations, arguments): run as
 #: long as the pure recipe, more input authority (input_bound 0.2 -> 0.5), four times the
 #: episodes per step (64 directions x 4 episodes) at the recipe's authority, and the innovations
-#: of a model fed the commanded input as features (an actuator fault shows in them).
+#: of a model fed the commanded input as features (an actuator fault shows in them), and training
+#: episodes as long as the validation and test episodes (100 s; the flexible recipe's already).
 RESIDUAL_VARIANTS = {
     "400it": (ARS_LINEAR_ITERATIONS, ()),
     "input05": (ARS_ITERATIONS, ("--input-bound", "0.5")),
     "64x4": (ARS_ITERATIONS, ARS_ABLATION["ablation_ars_64x4"][:6]),
     "innovations": (ARS_ITERATIONS, ("--innovations",)),
+    "episode100": (ARS_ITERATIONS, ("--episode-s", "100")),
 }
+#: The shipped residual's arguments per id beyond the defaults: on the rigid actuator id the
+#: 100 s training episodes, the one variant that beat the 60 s recipe on validation (every seed
+#: 0.043-0.049 against 0.049-0.069; the other variants tied).
+RESIDUAL_RECIPE = {"HypersonicActuatorFault-v0": RESIDUAL_VARIANTS["episode100"][1]}
 
 
 def _other_jobs() -> list[Job]:

@@ -192,17 +192,30 @@ def _ratio(x: float) -> str:
     return "–" if np.isnan(x) else f"{x:.2f}x"
 
 
+def _saved_or_evaluated(runs: list[Path], saved: Path, workers: int) -> dict[str, list[dict[str, Any]]]:
+    """The runs' test records: from ``saved`` if it holds them for these selected policies, else flown (and saved).
+
+    Keyed by each run's selected policy's content (weights and the code it runs), so a retrained
+    run of the same name is flown again.
+    """
+    from train.policies import policy_content_hash
+
+    policies = {str(run): policy_content_hash(selected_policy(run)) for run in runs}
+    data = json.loads(saved.read_text()) if saved.is_file() else {}
+    if data.get("policies") == policies:
+        return data["records"]
+    records = evaluate_runs(runs, workers)
+    saved.write_text(json.dumps({"policies": policies, "records": records}, default=str))
+    return records
+
+
 def ship(runs: list[Path], name: str, workers: int = 1, records: dict[str, Any] | None = None) -> Path:
     """Copy the shipped seed's selected checkpoint into ``train/zoo/<name>``; write its card and curves."""
     from train.policies import ZOO_DIR
 
     shipped = shipped_run(runs)
     config = json.loads((shipped / "config.json").read_text())
-    saved = runs[0].parent / f"{name}_test_records.json"
-    if records is None and saved.is_file() and set(json.loads(saved.read_text())) == {*map(str, runs), "lqr_integral"}:
-        records = json.loads(saved.read_text())
-    records = records or evaluate_runs(runs, workers)
-    saved.write_text(json.dumps(records, default=str))
+    records = records or _saved_or_evaluated(runs, runs[0].parent / f"{name}_test_records.json", workers)
     summary = report(runs, records)
     target = ZOO_DIR / name
     if target.exists():

@@ -10,7 +10,7 @@ import hv_envs  # noqa: F401
 from baselines.lqr import LQRIntegralPolicy
 from train.ars import ARSArgs, LinearResidual, _fly, load_policy, train
 from train.policies import build_policy, policy_content_hash, policy_spec
-from train.residual import ResidualLaw
+from train.residual import ResidualAgent, ResidualLaw
 from train.training_env import TrainingSampler
 
 ID = "HypersonicActuatorFault-v0"
@@ -30,14 +30,11 @@ def test_rows_with_one_seed_fly_one_episode_and_rows_with_others_do_not():
 
 
 def _small(tmp_path, **kw):
-    return ARSArgs(env=ID, iterations=kw.pop("iterations", 2), directions=2, top=1, episodes=1,
+    return ARSArgs(env=ID, iterations=kw.pop("iterations", 2), directions=2, top=1, episodes=1, episode_s=2.0,
                    validate_every=1, out=str(tmp_path / "ars"), **kw)  # fmt: skip
 
 
-def test_training_validates_selects_and_resumes_to_the_same_weights(tmp_path, monkeypatch):
-    import train.ars as ars
-
-    monkeypatch.setattr(ars, "_episode_s", lambda env_id: 2.0)
+def test_training_validates_selects_and_resumes_to_the_same_weights(tmp_path):
     out = train(_small(tmp_path, iterations=1))
     out = train(_small(tmp_path, iterations=2, resume=True))
     resumed = np.load(out / "policy.npz")["weights"]
@@ -52,10 +49,7 @@ def test_training_validates_selects_and_resumes_to_the_same_weights(tmp_path, mo
     assert config["num_timesteps"] > 0 and config["residual"] == {"ref_bound": 1.0, "input_bound": 0.2}
 
 
-def test_a_zero_policy_file_flies_as_lqr_integral_through_the_leaderboard_loader(tmp_path, monkeypatch):
-    import train.ars as ars
-
-    monkeypatch.setattr(ars, "_episode_s", lambda env_id: 2.0)
+def test_a_zero_policy_file_flies_as_lqr_integral_through_the_leaderboard_loader(tmp_path):
     out = train(_small(tmp_path, iterations=1))
     data = dict(np.load(out / "policy.npz"))
     data["weights"] = np.zeros_like(data["weights"])
@@ -74,7 +68,12 @@ def test_a_zero_policy_file_flies_as_lqr_integral_through_the_leaderboard_loader
 
 
 @pytest.mark.parametrize(
-    ("kwargs", "match"), [({"top": 9}, "top=9 must be <= directions=8"), ({"noise": 0.0}, "noise must be")]
+    ("kwargs", "match"),
+    [
+        ({"top": 9}, "top=9 must be <= directions=8"),
+        ({"noise": 0.0}, "noise must be"),
+        ({"episode_s": -1.0}, "episode_s must be"),
+    ],
 )
 def test_bad_arguments_raise(kwargs, match):
     with pytest.raises(ValueError, match=match):
@@ -82,11 +81,9 @@ def test_bad_arguments_raise(kwargs, match):
 
 
 @pytest.mark.parametrize("innovations", [False, True])
-def test_a_pure_policy_holds_trim_at_zero_and_saves_its_law(tmp_path, monkeypatch, innovations):
-    import train.ars as ars
+def test_a_pure_policy_holds_trim_at_zero_and_saves_its_law(tmp_path, innovations):
     from train.residual import DirectLaw
 
-    monkeypatch.setattr(ars, "_episode_s", lambda env_id: 2.0)
     out = train(_small(tmp_path, base="none", innovations=innovations))
     config = json.loads((out / "config.json").read_text())
     law = {"base": "none", "innovations": True} if innovations else {"base": "none"}
@@ -97,7 +94,7 @@ def test_a_pure_policy_holds_trim_at_zero_and_saves_its_law(tmp_path, monkeypatc
     assert agent.model.weights.shape[1] == len(env.unwrapped.observation_names) + 1 + 4 * innovations
     obs, _ = env.reset(seed=0)
     zero = LinearResidual(np.zeros_like(agent.model.weights), agent.model.mean, agent.model.std)
-    np.testing.assert_array_equal(ars.ResidualAgent(zero, agent.law, lambda o: o).predict(obs)[0], [0.0, 0.0])
+    np.testing.assert_array_equal(ResidualAgent(zero, agent.law, lambda o: o).predict(obs)[0], [0.0, 0.0])
     assert "linear policy" in policy_spec(str(out / "policy.npz")).description
 
 

@@ -1,6 +1,7 @@
 """Cross-seed selection and statistics, and the campaign's job table."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -29,6 +30,27 @@ def test_the_shipped_seed_is_the_lowest_validation_score(tmp_path):
         shipped_run([tmp_path / "missing"])
 
 
+def test_saved_test_records_are_reused_only_for_the_same_selected_policies(tmp_path, monkeypatch):
+    import hashlib
+
+    import train.policies
+    import train.seeds as seeds
+
+    flown = []
+    monkeypatch.setattr(seeds, "evaluate_runs", lambda runs, workers: flown.append(1) or {"flight": len(flown)})
+    monkeypatch.setattr(
+        train.policies, "policy_content_hash", lambda p: hashlib.sha256(Path(p).read_bytes()).hexdigest()
+    )
+    run = tmp_path / "s0"
+    (run / "best").mkdir(parents=True)
+    (run / "best" / "policy.npz").write_bytes(b"first")
+    saved = tmp_path / "agent_test_records.json"
+    assert seeds._saved_or_evaluated([run], saved, 1) == {"flight": 1}
+    assert seeds._saved_or_evaluated([run], saved, 1) == {"flight": 1}  # the same policy: reused
+    (run / "best" / "policy.npz").write_bytes(b"retrained")
+    assert seeds._saved_or_evaluated([run], saved, 1) == {"flight": 2} and len(flown) == 2
+
+
 def test_campaign_trains_three_seeds_of_each_shipped_recipe_on_every_id():
     names = {j.name for j in JOBS}
     assert len(names) == len(JOBS)
@@ -43,6 +65,10 @@ def test_campaign_trains_three_seeds_of_each_shipped_recipe_on_every_id():
             assert len(dr) == len(SEEDS) and all("--innovations" in j.extra for j in dr)
     assert all(j.residual == ("residual" in j.name or (j.algo == "ars" and "--base" not in j.extra)) for j in JOBS)
     assert all("--base" in j.extra and "none" in j.extra for j in JOBS if j.name.startswith("ars_linear"))
+    residual = {j.name: j.extra for j in JOBS if j.name.startswith("ars_residual_") and "_dr_" not in j.name}
+    assert all(
+        extra == (("--episode-s", "100") if "rigid_actuator" in name else ()) for name, extra in residual.items()
+    )
 
 
 def _fake_run(tmp_path, seed, score):
