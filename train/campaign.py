@@ -217,8 +217,8 @@ RESIDUAL_VARIANTS = {
     "episode100": (ARS_ITERATIONS, ("--episode-s", "100")),
 }
 #: The shipped residual's arguments per id beyond the defaults: on the rigid actuator id the
-#: 100 s training episodes, the one variant that beat the 60 s recipe on validation (every seed
-#: 0.043-0.049 against 0.049-0.069; the other variants tied).
+#: 100 s training episodes: validation mean 0.0457 against the 60 s recipe's 0.0622, every seed
+#: below that recipe's best (the other variants tied; the rigid sensor residual gained 3 %, not adopted).
 RESIDUAL_RECIPE = {"HypersonicActuatorFault-v0": RESIDUAL_VARIANTS["episode100"][1]}
 
 
@@ -247,6 +247,11 @@ def _other_jobs() -> list[Job]:
         for seed in SEEDS:
             name = f"ablation_ars_residual_{variant}_rigid_actuator_s{seed}"
             jobs.append(Job(name, "ars", env, seed, iterations, residual=True, extra=extra))
+    # the rigid sensor residual on lqr_dead_reckoning on 100 s training episodes too
+    for seed in SEEDS:
+        name = f"ablation_ars_residual_dr_episode100_rigid_sensor_s{seed}"
+        extra = (*ARS_DEAD_RECKONING, *RESIDUAL_VARIANTS["episode100"][1])
+        jobs.append(Job(name, "ars", "HypersonicSensorFault-v0", seed, ARS_ITERATIONS, residual=True, extra=extra))
     # the first ARS recipe (ref_bound 0.3) on every id
     for e, short in SHORT.items():
         jobs.append(

@@ -354,6 +354,7 @@ def _cell(config: dict[str, Any]) -> tuple[str, str, str]:
     if config["args"]["algo"] == "ars":
         a = config["args"]
         detail = f"linear, {a['directions']} dirs x {a['episodes']} eps, law {config.get('law') or config['residual']}"
+        detail += f", {a['episode_s']:g} s episodes" if a.get("episode_s") else ""
     else:
         detail = str(config.get("hyperparams", {}).get("policy_kwargs", ""))
     reward = kw.get("reward", "tracking")
