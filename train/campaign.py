@@ -247,7 +247,11 @@ def _other_jobs() -> list[Job]:
         for seed in SEEDS:
             name = f"ablation_ars_residual_{variant}_rigid_actuator_s{seed}"
             jobs.append(Job(name, "ars", env, seed, iterations, residual=True, extra=extra))
-    # the rigid sensor residual on lqr_dead_reckoning on 100 s training episodes too
+    # the pure ARS policy and the rigid sensor residual on lqr_dead_reckoning on 100 s training episodes too
+    for seed in SEEDS:
+        name = f"ablation_ars_linear_episode100_rigid_actuator_s{seed}"
+        extra = (*ARS_LINEAR, *RESIDUAL_VARIANTS["episode100"][1])
+        jobs.append(Job(name, "ars", env, seed, ARS_LINEAR_ITERATIONS, extra=extra))
     for seed in SEEDS:
         name = f"ablation_ars_residual_dr_episode100_rigid_sensor_s{seed}"
         extra = (*ARS_DEAD_RECKONING, *RESIDUAL_VARIANTS["episode100"][1])
