@@ -247,11 +247,15 @@ def _other_jobs() -> list[Job]:
         for seed in SEEDS:
             name = f"ablation_ars_residual_{variant}_rigid_actuator_s{seed}"
             jobs.append(Job(name, "ars", env, seed, iterations, residual=True, extra=extra))
-    # the pure ARS policy and the rigid sensor residual on lqr_dead_reckoning on 100 s training episodes too
+    # the other rigid ARS recipes on 100 s training episodes too: the pure policies, the sensor residual
+    sensor, long = "HypersonicSensorFault-v0", RESIDUAL_VARIANTS["episode100"][1]
     for seed in SEEDS:
-        name = f"ablation_ars_linear_episode100_rigid_actuator_s{seed}"
-        extra = (*ARS_LINEAR, *RESIDUAL_VARIANTS["episode100"][1])
-        jobs.append(Job(name, "ars", env, seed, ARS_LINEAR_ITERATIONS, extra=extra))
+        for name, e, base in (
+            (f"ablation_ars_linear_episode100_rigid_actuator_s{seed}", env, ARS_LINEAR),
+            (f"ablation_ars_linear_episode100_rigid_sensor_s{seed}", sensor, ARS_LINEAR),
+            (f"ablation_ars_linear_dr_episode100_rigid_sensor_s{seed}", sensor, ARS_LINEAR_OBSERVER),
+        ):
+            jobs.append(Job(name, "ars", e, seed, ARS_LINEAR_ITERATIONS, extra=(*base, *long)))
     for seed in SEEDS:
         name = f"ablation_ars_residual_dr_episode100_rigid_sensor_s{seed}"
         extra = (*ARS_DEAD_RECKONING, *RESIDUAL_VARIANTS["episode100"][1])
