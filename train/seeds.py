@@ -209,13 +209,13 @@ def _saved_or_evaluated(runs: list[Path], saved: Path, workers: int) -> dict[str
     return records
 
 
-def ship(runs: list[Path], name: str, workers: int = 1, records: dict[str, Any] | None = None) -> Path:
+def ship(runs: list[Path], name: str, workers: int = 1) -> Path:
     """Copy the shipped seed's selected checkpoint into ``train/zoo/<name>``; write its card and curves."""
     from train.policies import ZOO_DIR
 
     shipped = shipped_run(runs)
     config = json.loads((shipped / "config.json").read_text())
-    records = records or _saved_or_evaluated(runs, runs[0].parent / f"{name}_test_records.json", workers)
+    records = _saved_or_evaluated(runs, runs[0].parent / f"{name}_test_records.json", workers)
     summary = report(runs, records)
     target = ZOO_DIR / name
     if target.exists():
