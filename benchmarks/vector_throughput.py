@@ -3,11 +3,11 @@
     python benchmarks/vector_throughput.py [--num-envs 1024] [--steps 200]
 
 Prints vehicle-steps/s of the vector env (``vector_entry_point``, on one thread and on all of
-numba's threads) as a ratio to Pendulum-v1's single-env steps/s, all measured in this run, in
-two cases: ``nominal`` with a zero action (trim holds, no vehicle departs) and each id's
-default scenario with a small random action (N(0, 0.05): frequent departures, so many rows
-autoreset every step), with the episode ends per step; then the wall time of SB3 PPO rollout
-collection with the adapter against ``DummyVecEnv`` at N = 16.
+numba's threads) as a ratio to Pendulum-v1's single-env steps/s measured just before it (the
+median over alternating rounds), in two cases: ``nominal`` with a zero action (trim holds, no
+vehicle departs) and each id's default scenario with a small random action (N(0, 0.05):
+frequent departures, so many rows autoreset every step), with the episode ends per step; then
+the wall time of SB3 PPO rollout collection with the adapter against ``DummyVecEnv`` at N = 16.
 """
 
 import argparse
@@ -19,6 +19,10 @@ import numpy as np
 from step_throughput import steps_per_second  # the same Pendulum-v1 measurement
 
 import hv_envs
+
+#: Rounds of (reference, measurement) per row: this host's speed drifts by up to 2x within minutes,
+#: so each measurement is divided by the reference taken just before it.
+ROUNDS = 5
 
 
 def vehicle_steps_per_second(
@@ -66,18 +70,25 @@ def main() -> None:
     parser.add_argument("--num-envs", type=int, default=1024)
     parser.add_argument("--steps", type=int, default=200)
     args = parser.parse_args()
-    pendulum = max(steps_per_second("Pendulum-v1", 5000) for _ in range(3))
-    print(f"hv-ftc-bench {hv_envs.__version__}; Pendulum-v1 single env: {pendulum:.0f} steps/s")
-    header = ("env id", "case", "N", "threads", "veh-steps/s", "x Pendulum", "ends/step")
-    print("{:38s} {:>8s} {:>5s} {:>7s} {:>12s} {:>10s} {:>9s}".format(*header))
+    print(
+        f"hv-ftc-bench {hv_envs.__version__}; each row: {ROUNDS} rounds of (Pendulum-v1 5000 steps, then the vector "
+        "env); 'x Pendulum' is the median of the rounds' ratios [their range]"
+    )
+    header = ("env id", "case", "N", "threads", "veh-steps/s", "Pendulum", "x Pendulum", "", "ends/step")
+    print("{:38s} {:>8s} {:>5s} {:>7s} {:>12s} {:>9s} {:>10s} {:13s} {:>9s}".format(*header))
     for env_id in hv_envs.ENV_IDS:
         for default in (False, True):
             for threads in sorted({1, numba.config.NUMBA_NUM_THREADS}):
-                runs = [vehicle_steps_per_second(env_id, args.num_envs, args.steps, threads, default) for _ in range(3)]
-                vec, ends = max(runs)
+                pendulum, vector, ends = [], [], 0.0
+                for _ in range(ROUNDS):
+                    pendulum.append(steps_per_second("Pendulum-v1", 5000))
+                    speed, ends = vehicle_steps_per_second(env_id, args.num_envs, args.steps, threads, default)
+                    vector.append(speed)
+                ratios = np.array(vector) / np.array(pendulum)
                 case = "default" if default else "nominal"
                 print(
-                    f"{env_id:38s} {case:>8s} {args.num_envs:5d} {threads:7d} {vec:12.0f} {vec / pendulum:10.1f} "
+                    f"{env_id:38s} {case:>8s} {args.num_envs:5d} {threads:7d} {np.median(vector):12.0f} "
+                    f"{np.median(pendulum):9.0f} {np.median(ratios):10.1f} [{ratios.min():4.1f}, {ratios.max():5.1f}] "
                     f"{ends:9.1f}"
                 )
 

@@ -41,7 +41,7 @@ _REFERENCE = slice(int(RowFloat.REF_H), int(RowFloat.REF_V) + 1, 2)
 _REFERENCE_RATE = slice(int(RowFloat.REF_H_DOT), int(RowFloat.REF_V_DOT) + 1, 2)
 _U_COMMANDED = slice(int(RowFloat.U_CMD0), int(RowFloat.U_CMD1) + 1)
 _U_APPLIED = slice(int(RowFloat.U_APP0), int(RowFloat.U_APP1) + 1)
-_STEPS, _DEPARTURE = int(RowInt.STEPS), int(RowInt.DEPARTURE)
+_TIME, _DEPARTURE = int(RowFloat.TIME), int(RowInt.DEPARTURE)
 
 
 def _config_arrays(config: TaskConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -256,11 +256,12 @@ class BatchCore:
 
     # ----------------------------------------------------------------------------- step
 
-    def step(self, threads: int = 1) -> None:
+    def step(self, threads: int = 1) -> bool:
         """Advance every row with ``live`` set by one control period with ``actions``.
 
         ``ended`` then holds each stepped row's (terminated, truncated); ``threads`` is the
-        parallel kernel's thread count (ignored by the serial one).
+        parallel kernel's thread count (ignored by the serial one). Returns False, having
+        changed nothing, if an entry of ``actions`` is not finite.
         """
         args = (
             self.live, self.actions, self.x, self.ints, self.floats, self.measured, self.obs, self.reward, self.terms,
@@ -268,15 +269,13 @@ class BatchCore:
             self._cf, self._packed, self._lin_a, self._lin_b, self._etd, self._x_trim, self._u_trim, self._inv_scales,
         )  # fmt: skip
         if not self._parallel:
-            step_rows_serial(*args)
-            return
+            return step_rows_serial(*args)
         previous = get_num_threads()
         if previous == threads:
-            step_rows(*args)
-            return
+            return step_rows(*args)
         set_num_threads(threads)
         try:
-            step_rows(*args)
+            return step_rows(*args)
         finally:
             set_num_threads(previous)
 
@@ -289,7 +288,7 @@ class BatchCore:
         n_slots = plan.faults.n_slots
         drawn = self._ff[r][:n_slots, _FAULT_INFO_COLUMNS].tolist() if n_slots else ()
         return {
-            "time_s": int(self.ints[r, RowInt.STEPS]) * self.config.control_dt,
+            "time_s": float(fl[_TIME]),
             "state": self.x[r].copy(),
             "measurement": self.measured[r, self._measured_slice].copy(),
             "command": fl[_COMMAND],
@@ -349,7 +348,7 @@ class BatchCore:
         fl = self.floats.copy()  # whole: a copy of a column block is slower
         terms = self.terms.copy()
         return {
-            "time_s": self.ints[:, _STEPS] * self.config.control_dt,
+            "time_s": fl[:, _TIME],
             "state": self.x.copy(),
             "measurement": self.measured.copy()[:, self._measured_slice],
             "command": fl[:, _COMMAND],
@@ -358,7 +357,7 @@ class BatchCore:
             "u_commanded": fl[:, _U_COMMANDED],
             "u_applied": fl[:, _U_APPLIED],
             "faults": self.fault_arrays(),
-            "reward_terms": {key: terms[:, j] for j, key in enumerate(_REWARD_KEYS)},
+            "reward_terms": dict(zip(_REWARD_KEYS, terms.T, strict=True)),
             "termination": termination,
         }
 

@@ -61,6 +61,7 @@ class RowFloat(IntEnum):
     PREV_Y_V = 15
     RATE_Y_H = 16  # measured outputs' change over the last control period / control_dt
     RATE_Y_V = 17
+    TIME = 18  # STEPS * control_dt (s), kept here so that the info's copy of this block carries it
 
 
 class CfgInt(IntEnum):
@@ -280,7 +281,7 @@ def _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, ended, fi, ff
                               dist[r], w[0], w[1], w[2], w[3], w[4])  # fmt: skip
     step += 1
     rir[RowInt.STEPS] = step
-    t = step * dt
+    t = rfr[RowFloat.TIME] = step * dt
     advance_row(fir, ffr, key, step, dt)
     # the command level in force over the step, then one exact step of the prefilter
     k = -1
@@ -325,16 +326,28 @@ def _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, ended, fi, ff
 _CHUNK = 64  # rows per task of the parallel loop; each task allocates its integrator scratch once
 
 
+@njit(cache=True, inline="always")
+def _finite(actions):
+    for r in range(actions.shape[0]):
+        for i in range(actions.shape[1]):
+            if not math.isfinite(actions[r, i]):
+                return False
+    return True
+
+
 @njit(cache=True, parallel=True, error_model="numpy")
 def step_rows(live, actions, x, ri, rf, measured, obs, reward, terms, ended, fi, ff, keys, sched_t, sched_lv, pf_coef,
               dist, ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales):  # fmt: skip
     """Advance every row with ``live[r]`` by one control period (see the module docstring), in place.
 
-    ``ended[r]`` becomes (terminated, truncated) of the row's step. The loop is a numba
-    ``prange`` over chunks of rows: numba's parallel lowering is faster even on one thread (it
-    proves the arrays do not alias), and a scratch per chunk rather than per row keeps the
-    working set small. A row's arithmetic does not depend on its chunk or thread.
+    Returns False, having changed nothing, if an action of any row is not finite. ``ended[r]``
+    becomes (terminated, truncated) of the row's step. The loop is a numba ``prange`` over
+    chunks of rows: numba's parallel lowering is faster even on one thread (it proves the
+    arrays do not alias), and a scratch per chunk rather than per row keeps the working set
+    small. A row's arithmetic does not depend on its chunk or thread.
     """
+    if not _finite(actions):
+        return False
     n = x.shape[0]
     for c in prange((n + _CHUNK - 1) // _CHUNK):
         w = np.empty((7, x.shape[1]))
@@ -343,6 +356,7 @@ def step_rows(live, actions, x, ri, rf, measured, obs, reward, terms, ended, fi,
                 _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, ended, fi, ff, keys, sched_t,
                           sched_lv, pf_coef, dist, ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales,
                           w)  # fmt: skip
+    return True
 
 
 @njit(cache=True, error_model="numpy")
@@ -353,11 +367,14 @@ def step_rows_serial(live, actions, x, ri, rf, measured, obs, reward, terms, end
     A separate function, not the same one compiled twice: numba's on-disk cache keys on the
     function, not on the ``parallel`` flag.
     """
+    if not _finite(actions):
+        return False
     w = np.empty((7, x.shape[1]))
     for r in range(x.shape[0]):
         if live[r]:
             _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, ended, fi, ff, keys, sched_t, sched_lv,
                       pf_coef, dist, ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales, w)  # fmt: skip
+    return True
 
 
 @njit(cache=True)

@@ -161,11 +161,10 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
         if np.shape(actions) != self.action_space.shape:
             raise ValueError(f"actions must be a finite array of shape {self.action_space.shape}")
         core.actions[:] = actions
-        if not np.isfinite(core.actions).all():
+        np.logical_not(self._needs_reset, out=core.live)
+        if not core.step(self.num_threads):  # the kernel checks the actions first
             raise ValueError(f"actions must be a finite array of shape {self.action_space.shape}")
         resetting = np.flatnonzero(self._needs_reset) if np.count_nonzero(self._needs_reset) else _NO_ROWS
-        np.logical_not(self._needs_reset, out=core.live)
-        core.step(self.num_threads)
         ended = core.ended
         if resetting.size:
             self._autoreset(resetting)

@@ -160,8 +160,28 @@ def test_bad_vector_arguments():
         gym.make_vec("HypersonicSensorFault-v0", num_envs=2, vectorization_mode="vector_entry_point", num_threads=0)
     venv = gym.make_vec("HypersonicSensorFault-v0", num_envs=2, vectorization_mode="vector_entry_point")
     venv.reset(seed=0)
+    core = venv.unwrapped.core
+    before = core.x.copy(), core.floats.copy(), core.ints.copy()
     with pytest.raises(ValueError, match="finite array"):
-        venv.step(np.full((2, 2), np.nan, dtype=np.float32))
+        venv.step(np.array([[0.1, 0.1], [0.1, np.inf]], dtype=np.float32))
+    for kept, now in zip(before, (core.x, core.floats, core.ints), strict=True):  # checked before any row moved
+        np.testing.assert_array_equal(kept, now)
+
+
+def test_vector_step_leaves_numbas_thread_count_as_it_was():
+    import numba
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one CPU: one thread count")
+    venv = gym.make_vec("HypersonicSensorFault-v0", num_envs=4, vectorization_mode="vector_entry_point", num_threads=1)
+    venv.reset(seed=0)
+    previous = numba.get_num_threads()
+    numba.set_num_threads(2)
+    try:
+        venv.step(np.zeros((4, 2), dtype=np.float32))  # runs on 1 thread, then restores the caller's count
+        assert numba.get_num_threads() == 2
+    finally:
+        numba.set_num_threads(previous)
 
 
 #: One of every fault kind (sensor and actuator), with onsets, ramps, clearing, noise and a random walk.
