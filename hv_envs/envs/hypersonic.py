@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import asdict
 from typing import Any, SupportsFloat
@@ -242,11 +241,12 @@ class HypersonicEnv(TaskView, gym.Env[np.ndarray, np.ndarray]):
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
         a = np.asarray(action, dtype=float)
-        if a.shape != self.action_space.shape or not (math.isfinite(a[0]) and math.isfinite(a[1])):
-            raise ValueError(f"action must be a finite array of shape {self.action_space.shape}, got {action!r}")
         core = self.core
-        core.actions[0] = a  # clipped to [-1, 1] inside the kernel (documented)
-        core.step()
+        shaped = a.shape == self.action_space.shape
+        if shaped:
+            core.actions[0] = a  # clipped to [-1, 1] inside the kernel (documented)
+        if not (shaped and core.step()):  # the kernel checks finiteness before it moves the row
+            raise ValueError(f"action must be a finite array of shape {self.action_space.shape}, got {action!r}")
         terminated, truncated = bool(core.ended[0, 0]), bool(core.ended[0, 1])
         info = core.row_info(0)
         if self._chart is not None and not terminated:

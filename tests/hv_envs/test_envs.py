@@ -285,8 +285,12 @@ def test_unknown_kwarg_raises():
 def test_non_finite_or_misshapen_action_raises(bad):
     env = gym.make("HypersonicSensorFault-v0")
     env.reset(seed=0)
+    core = env.unwrapped.core
+    before = core.x.copy(), core.floats.copy(), core.ints.copy()
     with pytest.raises(ValueError, match="action must be a finite array of shape"):
         env.step(np.array(bad, dtype=np.float32))
+    for kept, now in zip(before, (core.x, core.floats, core.ints), strict=True):  # refused before the row moved
+        np.testing.assert_array_equal(kept, now)
 
 
 def test_out_of_range_action_is_clipped():
