@@ -39,12 +39,14 @@ def vehicle_steps_per_second(
     ]
     for a in actions[:warmup]:  # until departures (default case) reach their steady rate
         venv.step(a)
-    ends = 0
+    ended = []
     start = time.perf_counter()
     for a in actions[warmup:]:
         _, _, terminated, truncated, _ = venv.step(a)
-        ends += int(terminated.sum() + truncated.sum())
-    return n * steps / (time.perf_counter() - start), ends / steps
+        ended.append((terminated, truncated))  # counted after the clock stops: the sums cost 1 % of a step
+    elapsed = time.perf_counter() - start
+    ends = sum(int(terminated.sum() + truncated.sum()) for terminated, truncated in ended)
+    return n * steps / elapsed, ends / steps
 
 
 def ppo_rollout_seconds(vec_env, n_steps: int) -> float:

@@ -47,12 +47,18 @@ def _max_threads() -> int:
     return numba.config.NUMBA_NUM_THREADS
 
 
+_MASK_KEYS: dict[str, str] = {}  # "_" + key, built once per key: the infos repeat the same keys every step
+
+
 def _with_masks(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
     """Gymnasium's vector-info form: every key gets the all-true ``_key`` mask (nested dicts too)."""
     out: dict[str, Any] = {}
     for key, value in info.items():
-        out[key] = _with_masks(value, mask) if isinstance(value, dict) else value
-        out["_" + key] = mask
+        out[key] = _with_masks(value, mask) if type(value) is dict else value
+        mask_key = _MASK_KEYS.get(key)
+        if mask_key is None:
+            mask_key = _MASK_KEYS[key] = "_" + key
+        out[mask_key] = mask
     return out
 
 
@@ -170,7 +176,7 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
             self._autoreset(resetting)
             ended[resetting] = False
         terminated, truncated = ended.T.copy()
-        self._needs_reset = terminated | truncated
+        np.logical_or(terminated, truncated, out=self._needs_reset)
         return core.obs.copy(), core.reward.copy(), terminated, truncated, self._infos()
 
     def _infos(self) -> dict[str, Any]:
