@@ -4,10 +4,11 @@
 
 Prints vehicle-steps/s of the vector env (``vector_entry_point``, on one thread and on all of
 numba's threads) as a ratio to Pendulum-v1's single-env steps/s measured just before it (the
-median over alternating rounds), in two cases: ``nominal`` with a zero action (trim holds, no
-vehicle departs) and each id's default scenario with a small random action (N(0, 0.05):
-frequent departures, so many rows autoreset every step), with the episode ends per step; then
-the wall time of SB3 PPO rollout collection with the adapter against ``DummyVecEnv`` at N = 16.
+median over alternating rounds, one per pass over all rows), in two cases: ``nominal`` with a
+zero action (trim holds, no vehicle departs) and each id's default scenario with a small random
+action (N(0, 0.05): frequent departures, so many rows autoreset every step), with the episode
+ends per step; then the wall time of SB3 PPO rollout collection with the adapter against
+``DummyVecEnv`` at N = 16.
 """
 
 import argparse
@@ -21,7 +22,8 @@ from step_throughput import steps_per_second  # the same Pendulum-v1 measurement
 import hv_envs
 
 #: Rounds of (reference, measurement) per row: this host's speed drifts by up to 2x within minutes,
-#: so each measurement is divided by the reference taken just before it.
+#: so each measurement is divided by the reference taken just before it, and a row's rounds are
+#: spread over the run (one per pass over all rows) rather than taken in one stretch.
 ROUNDS = 5
 
 
@@ -74,25 +76,34 @@ def main() -> None:
     args = parser.parse_args()
     print(
         f"hv-ftc-bench {hv_envs.__version__}; each row: {ROUNDS} rounds of (Pendulum-v1 5000 steps, then the vector "
-        "env); 'x Pendulum' is the median of the rounds' ratios [their range]"
+        "env), one per pass over all rows; 'x Pendulum' is the median of the rounds' ratios [their range]"
     )
+    rows = [
+        (env_id, default, threads)
+        for env_id in hv_envs.ENV_IDS
+        for default in (False, True)
+        for threads in sorted({1, numba.config.NUMBA_NUM_THREADS})
+    ]
+    pendulum: dict[tuple, list[float]] = {row: [] for row in rows}
+    vector: dict[tuple, list[float]] = {row: [] for row in rows}
+    ends: dict[tuple, float] = {}
+    for _ in range(ROUNDS):  # a pass over every row per round: a row's rounds span the run, not one phase of it
+        for row in rows:
+            env_id, default, threads = row
+            pendulum[row].append(steps_per_second("Pendulum-v1", 5000))
+            speed, ends[row] = vehicle_steps_per_second(env_id, args.num_envs, args.steps, threads, default)
+            vector[row].append(speed)
     header = ("env id", "case", "N", "threads", "veh-steps/s", "Pendulum", "x Pendulum", "", "ends/step")
     print("{:38s} {:>8s} {:>5s} {:>7s} {:>12s} {:>9s} {:>10s} {:13s} {:>9s}".format(*header))
-    for env_id in hv_envs.ENV_IDS:
-        for default in (False, True):
-            for threads in sorted({1, numba.config.NUMBA_NUM_THREADS}):
-                pendulum, vector, ends = [], [], 0.0
-                for _ in range(ROUNDS):
-                    pendulum.append(steps_per_second("Pendulum-v1", 5000))
-                    speed, ends = vehicle_steps_per_second(env_id, args.num_envs, args.steps, threads, default)
-                    vector.append(speed)
-                ratios = np.array(vector) / np.array(pendulum)
-                case = "default" if default else "nominal"
-                print(
-                    f"{env_id:38s} {case:>8s} {args.num_envs:5d} {threads:7d} {np.median(vector):12.0f} "
-                    f"{np.median(pendulum):9.0f} {np.median(ratios):10.1f} [{ratios.min():4.1f}, {ratios.max():5.1f}] "
-                    f"{ends:9.1f}"
-                )
+    for row in rows:
+        env_id, default, threads = row
+        ratios = np.array(vector[row]) / np.array(pendulum[row])
+        case = "default" if default else "nominal"
+        print(
+            f"{env_id:38s} {case:>8s} {args.num_envs:5d} {threads:7d} {np.median(vector[row]):12.0f} "
+            f"{np.median(pendulum[row]):9.0f} {np.median(ratios):10.1f} [{ratios.min():4.1f}, {ratios.max():5.1f}] "
+            f"{ends[row]:9.1f}"
+        )
 
     from stable_baselines3.common.env_util import make_vec_env
 
