@@ -250,18 +250,13 @@ def _other_jobs() -> list[Job]:
     # the other rigid ARS recipes on 100 s training episodes too: the pure policies, the sensor residual
     sensor, long = "HypersonicSensorFault-v0", RESIDUAL_VARIANTS["episode100"][1]
     for seed in SEEDS:
-        for name, e, iterations, base in (
-            (f"ablation_ars_linear_episode100_rigid_actuator_s{seed}", env, ARS_LINEAR_ITERATIONS, ARS_LINEAR),
-            (f"ablation_ars_linear_episode100_rigid_sensor_s{seed}", sensor, ARS_LINEAR_ITERATIONS, ARS_LINEAR),
-            (
-                f"ablation_ars_linear_dr_episode100_rigid_sensor_s{seed}",
-                sensor,
-                ARS_LINEAR_ITERATIONS,
-                ARS_LINEAR_OBSERVER,
-            ),
-            (f"ablation_ars_residual_dr_episode100_rigid_sensor_s{seed}", sensor, ARS_ITERATIONS, ARS_DEAD_RECKONING),
+        for name, e, residual, base in (
+            (f"ablation_ars_linear_episode100_rigid_actuator_s{seed}", env, False, ARS_LINEAR),
+            (f"ablation_ars_linear_episode100_rigid_sensor_s{seed}", sensor, False, ARS_LINEAR),
+            (f"ablation_ars_linear_dr_episode100_rigid_sensor_s{seed}", sensor, False, ARS_LINEAR_OBSERVER),
+            (f"ablation_ars_residual_dr_episode100_rigid_sensor_s{seed}", sensor, True, ARS_DEAD_RECKONING),
         ):
-            residual = "residual" in name
+            iterations = ARS_ITERATIONS if residual else ARS_LINEAR_ITERATIONS
             jobs.append(Job(name, "ars", e, seed, iterations, residual=residual, extra=(*base, *long)))
     # the first ARS recipe (ref_bound 0.3) on every id
     for e, short in SHORT.items():
