@@ -39,6 +39,7 @@ import numpy as np
 
 from baselines.dead_reckoning import AnalyticRedundancy
 from baselines.lqr import LQRIntegralPolicy
+from baselines.policy import rows_matvec
 
 __all__ = ["SensorGainEstimatingLQR"]
 
@@ -95,48 +96,57 @@ class SensorGainEstimatingLQR(LQRIntegralPolicy):
         self._redundancy = AnalyticRedundancy(env)
 
     def gain_estimates(self, index: int = 0) -> np.ndarray:
-        """Current estimates ``[f_h, f_V]`` for environment ``index`` (ones before the first step)."""
-        return self._states[index]["gains"].copy() if index < len(self._states) else np.ones(2)
+        """Current estimates ``[f_h, f_V]`` of row ``index`` (ones before the first step)."""
+        return self.state["gains"][index].copy() if self.state is not None else np.ones(2)
 
-    def _initial_state(self) -> dict[str, Any]:
+    def _initial_state(self, n: int) -> dict[str, np.ndarray]:
         return {
-            "integral": np.zeros(self._p),
-            "gains": np.ones(2),
-            "num": np.zeros(2),
-            "den": np.zeros(2),
-            "window_meas": None,
-            "window_pred": np.zeros(2),
-            "step": 0,
-            "last_u": np.zeros(2),
+            "integral": np.zeros((n, self._p)),
+            "gains": np.ones((n, 2)),
+            "num": np.zeros((n, 2)),
+            "den": np.zeros((n, 2)),
+            "started": np.zeros(n, dtype=bool),
+            "window_meas": np.zeros((n, 2)),
+            "window_pred": np.zeros((n, 2)),
+            "step": np.zeros(n, dtype=np.int64),
+            "last_u": np.zeros((n, 2)),
         }
 
-    def _act(self, observation: np.ndarray, state: dict[str, Any]):
-        raw = self.reader.measured(observation, self.states) * self.tx_inv
+    def _act(self, observation: np.ndarray, state: dict[str, np.ndarray]) -> np.ndarray:
+        raw = self.scaled_state(observation)
         x = raw.copy()
-        x[:2] = raw[:2] / state["gains"]
+        x[:, :2] = raw[:, :2] / state["gains"]
         self._accumulate(state, raw, x)
         ref = self.reader.reference(observation) * self.ty_inv
-        error = x[:2] - ref
-        u = np.clip(-self.kx @ x - self.ki @ state["integral"], -1.0, 1.0)
-        state["integral"] = state["integral"] + self._dt * error
+        u = np.clip(-rows_matvec(self.kx, x) - rows_matvec(self.ki, state["integral"]), -1.0, 1.0)
+        state["integral"] = state["integral"] + self._dt * (x[:, :2] - ref)
         state["last_u"] = u
-        return u, state
+        return u
 
-    def _accumulate(self, state: dict[str, Any], raw: np.ndarray, x: np.ndarray) -> None:
-        """Add this step's predicted h and V changes; at a window's end, update the gain estimates."""
-        if state["window_meas"] is None:
-            state["window_meas"] = raw[:2].copy()
+    def _accumulate(self, state: dict[str, np.ndarray], raw: np.ndarray, x: np.ndarray) -> None:
+        """Add this step's predicted h and V changes; at a window's end, update the gain estimates.
+
+        A row's first call only anchors its window at the measurement.
+        """
+        going = state["started"].copy()
+        state["window_meas"][~going] = raw[~going, :2]
+        state["started"][:] = True
+        if not going.any():
             return
-        state["window_pred"] += self._dt * self._redundancy.rates(x, state["last_u"])[0]
-        state["step"] += 1
-        if state["step"] < self._steps:
+        state["window_pred"][going] += self._dt * self._redundancy.rates(x[going], state["last_u"][going])
+        state["step"][going] += 1
+        ended = np.flatnonzero(going & (state["step"] >= self._steps))
+        if not ended.size:
             return
-        measured = raw[:2] - state["window_meas"]
-        predicted = state["window_pred"]
-        state["num"] = self._forgetting * state["num"] + measured * predicted
-        state["den"] = self._forgetting * state["den"] + predicted**2
-        excited = state["den"] > self._min_excitation
-        estimate = np.clip(state["num"] / np.where(excited, state["den"], 1.0), *self._range)
-        move = excited & (np.abs(estimate - state["gains"]) > self._hysteresis)
-        state["gains"] = np.where(move, estimate, state["gains"])
-        state["window_meas"], state["window_pred"], state["step"] = raw[:2].copy(), np.zeros(2), 0
+        measured = raw[ended, :2] - state["window_meas"][ended]
+        predicted = state["window_pred"][ended]
+        num = state["num"][ended] = self._forgetting * state["num"][ended] + measured * predicted
+        den = state["den"][ended] = self._forgetting * state["den"][ended] + predicted**2
+        excited = den > self._min_excitation
+        gains = state["gains"][ended]
+        estimate = np.clip(num / np.where(excited, den, 1.0), *self._range)
+        move = excited & (np.abs(estimate - gains) > self._hysteresis)
+        state["gains"][ended] = np.where(move, estimate, gains)
+        state["window_meas"][ended] = raw[ended, :2]
+        state["window_pred"][ended] = 0.0
+        state["step"][ended] = 0

@@ -36,8 +36,9 @@ from typing import Any
 
 import numpy as np
 
+from baselines.linear import ScaledPlant
 from baselines.lqr import LQRIntegralPolicy
-from baselines.observer_ftc import ScaledPlant
+from baselines.policy import rows_matvec
 
 __all__ = ["AnalyticRedundancy", "DeadReckoner", "DeadReckoningLQR", "require_h_v"]
 
@@ -72,12 +73,13 @@ class AnalyticRedundancy:
     def rates(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Predicted ``[h_dot, V_dot]``, scaled units per s, ``(K, n), (K, m) -> (K, 2)``.
 
-        ``x`` is the scaled state deviation (:class:`~baselines.observer_ftc.ScaledPlant`), ``u``
+        ``x`` is the scaled state deviation (:class:`~baselines.linear.ScaledPlant`), ``u``
         the normalized applied input.
         """
         x, u = np.atleast_2d(x), np.atleast_2d(u)
         gamma = self._gamma_trim + self._angle_scale * (x[:, self._theta] - x[:, self._alpha])
-        return np.stack([self._v_trim * np.sin(gamma), x @ self._a_v + u @ self._b_v], axis=1)
+        v_dot = rows_matvec(self._a_v[None], x)[:, 0] + rows_matvec(self._b_v[None], u)[:, 0]
+        return np.stack([self._v_trim * np.sin(gamma), v_dot], axis=1)
 
 
 def require_h_v(outputs: tuple[str, ...], who: str) -> None:
@@ -144,15 +146,21 @@ class DeadReckoningLQR(LQRIntegralPolicy):
         require_h_v(self.outputs, "DeadReckoningLQR")
         self.redundancy = AnalyticRedundancy(env)
 
-    def _initial_state(self) -> dict[str, Any]:
-        reckoner = DeadReckoner(self.redundancy, self._dt)
-        reckoner.reset(1)
-        return {"integral": np.zeros(self._p), "reckoner": reckoner}
+    def _initial_state(self, n: int) -> dict[str, np.ndarray]:
+        return {"integral": np.zeros((n, self._p)), "first": np.full((n, 2), np.nan), "predicted": np.zeros((n, 2))}
 
-    def _act(self, observation: np.ndarray, state: dict[str, Any]):
-        x = (self.reader.measured(observation, self.states) * self.tx_inv)[None]
-        error = self.reader.read(observation, tuple(f"err_{c}" for c in self.outputs)) * self.ty_inv
-        innovation = state["reckoner"].innovation(x)[0]
-        u = np.clip(-self.kx @ x[0] - self.ki @ state["integral"], -1.0, 1.0)
-        state["reckoner"].advance(x, u[None])
-        return u, {"integral": state["integral"] + self._dt * (error - innovation), "reckoner": state["reckoner"]}
+    def _act(self, observation: np.ndarray, state: dict[str, np.ndarray]) -> np.ndarray:
+        x = self.scaled_state(observation)
+        reckoner = self._reckoner(state)
+        innovation = reckoner.innovation(x)
+        u = np.clip(-rows_matvec(self.kx, x) - rows_matvec(self.ki, state["integral"]), -1.0, 1.0)
+        reckoner.advance(x, u)
+        state["first"], state["predicted"] = reckoner.first, reckoner.predicted
+        state["integral"] = state["integral"] + self._dt * (self.scaled_error(observation) - innovation)
+        return u
+
+    def _reckoner(self, state: dict[str, np.ndarray]) -> DeadReckoner:
+        """A dead reckoner over the rows' own anchors and predictions (the state restarts rows, not the reckoner)."""
+        reckoner = DeadReckoner(self.redundancy, self._dt)
+        reckoner.first, reckoner.predicted = state["first"], state["predicted"]
+        return reckoner

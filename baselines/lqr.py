@@ -6,8 +6,8 @@ from typing import Any
 
 import numpy as np
 
-from baselines.observer_ftc import ScaledPlant, lqr_gain
-from baselines.policy import ClassicalPolicy, ObservationReader
+from baselines.linear import ScaledPlant, lqr_gain
+from baselines.policy import ClassicalPolicy, ObservationReader, rows_matvec
 
 __all__ = ["LQRIntegralPolicy"]
 
@@ -63,14 +63,23 @@ class LQRIntegralPolicy(ClassicalPolicy):
         self.reader = ObservationReader(env)
         self.tx_inv = 1.0 / np.diag(plant.Tx)
         self.ty_inv = 1.0 / np.diag(plant.Ty)[rows]
+        self._errors = tuple(f"err_{c}" for c in self.outputs)
         self._dt = base.control_dt
         self._p = p
 
-    def _initial_state(self) -> np.ndarray:
-        return np.zeros(self._p)
+    def _initial_state(self, n: int) -> dict[str, np.ndarray]:
+        return {"integral": np.zeros((n, self._p))}
 
-    def _act(self, observation: np.ndarray, integral: np.ndarray):
-        x = self.reader.measured(observation, self.states) * self.tx_inv
-        error = self.reader.read(observation, tuple(f"err_{c}" for c in self.outputs)) * self.ty_inv
-        u = np.clip(-self.kx @ x - self.ki @ integral, -1.0, 1.0)
-        return u, integral + self._dt * error
+    def scaled_state(self, observation: np.ndarray) -> np.ndarray:
+        """The measured state in the design's scaled coordinates, ``(N, m_obs) -> (N, n)``."""
+        return self.reader.measured(observation, self.states) * self.tx_inv
+
+    def scaled_error(self, observation: np.ndarray) -> np.ndarray:
+        """The measured tracking error of the integrated outputs, scaled, ``(N, m_obs) -> (N, p)``."""
+        return self.reader.read(observation, self._errors) * self.ty_inv
+
+    def _act(self, observation: np.ndarray, state: dict[str, np.ndarray]) -> np.ndarray:
+        x = self.scaled_state(observation)
+        u = np.clip(-rows_matvec(self.kx, x) - rows_matvec(self.ki, state["integral"]), -1.0, 1.0)
+        state["integral"] = state["integral"] + self._dt * self.scaled_error(observation)
+        return u

@@ -50,20 +50,18 @@ from typing import Any
 
 import cvxpy as cp
 import numpy as np
-from scipy.linalg import solve_continuous_are
 
 from baselines.exceptions import SynthesisInfeasible
+from baselines.linear import ScaledPlant, lqr_gain
 from baselines.lmi import LMISolver, SynthesisResult, hinf_norm, is_hurwitz, min_eig, symmetric_bmat
-from baselines.policy import ClassicalPolicy, ObservationReader
+from baselines.policy import ClassicalPolicy, ObservationReader, rows_matvec
 
 __all__ = [
     "ObserverFTCDesign",
     "ObserverFTCPolicy",
-    "ScaledPlant",
     "closed_loop",
     "design_observer_ftc",
     "fixed_k_synthesis",
-    "lqr_gain",
     "reference_model",
     "stability_range",
     "theorem1",
@@ -71,43 +69,6 @@ __all__ = [
 ]
 
 CITATION = "Gao, Lin, Cao (seed 000), eqs. (14)-(21), Theorems 1-2"
-
-
-@dataclass(frozen=True, eq=False)
-class ScaledPlant:
-    """Scaled linearization ``x_s' = A x_s + B u_s``, ``y_s = C x_s`` and its scalings."""
-
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    Tx: np.ndarray
-    Tu: np.ndarray
-    Ty: np.ndarray
-
-    @classmethod
-    def from_env(cls, env: Any) -> ScaledPlant:
-        """Scale the env's own linearization by its state scales and action half-ranges."""
-        base = env.unwrapped
-        lm = base.linear_model
-        tx = np.diag(base.vehicle.state_scales)
-        tu = np.diag(base.action_half_range)
-        out = list(base.vehicle.output_states)
-        ty = tx[np.ix_(out, out)]
-        a = np.linalg.solve(tx, lm.A @ tx)
-        b = np.linalg.solve(tx, lm.B @ tu)
-        c = np.linalg.solve(ty, lm.C @ tx)
-        return cls(a, b, c, tx, tu, ty)
-
-    @property
-    def scaling(self) -> dict[str, np.ndarray]:
-        """``Tx``, ``Tu``, ``Ty`` as a dict (physical = T @ scaled)."""
-        return {"Tx": self.Tx, "Tu": self.Tu, "Ty": self.Ty}
-
-
-def lqr_gain(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Continuous LQR gain ``K`` (``u = -K x``) from the Riccati equation."""
-    p = solve_continuous_are(a, b, q, r)
-    return np.linalg.solve(r, b.T @ p)
 
 
 def reference_model(plant: ScaledPlant, q: float = 1.0, r: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
@@ -712,15 +673,18 @@ class ObserverFTCPolicy(ClassicalPolicy):
         d_y, gamma_y = self._d[:, :n_y], self._gamma[:, :n_y]
         return np.block([[phi_p + gamma_p @ d_y @ meas, gamma_p @ self._c], [gamma_y @ meas, self._phi]])
 
-    def _initial_state(self) -> np.ndarray:
-        return np.zeros(self._n)
+    def _initial_state(self, n: int) -> dict[str, np.ndarray]:
+        return {"xi": np.zeros((n, self._n))}
 
-    def _act(self, observation: np.ndarray, xi: np.ndarray):
+    def _act(self, observation: np.ndarray, state: dict[str, np.ndarray]) -> np.ndarray:
         v = np.concatenate(
             [
-                self._ty_inv @ self.reader.measured(observation, self.outputs),
-                self._ty_inv @ self.reader.reference(observation),
-            ]
+                rows_matvec(self._ty_inv, self.reader.measured(observation, self.outputs)),
+                rows_matvec(self._ty_inv, self.reader.reference(observation)),
+            ],
+            axis=1,
         )
-        u = np.clip(self._c @ xi + self._d @ v, -1.0, 1.0)  # scaled input = normalized action (Tu = half-range)
-        return u, self._phi @ xi + self._gamma @ v
+        xi = state["xi"]
+        u = np.clip(rows_matvec(self._c, xi) + rows_matvec(self._d, v), -1.0, 1.0)  # scaled input = normalized action
+        state["xi"] = rows_matvec(self._phi, xi) + rows_matvec(self._gamma, v)
+        return u

@@ -4,9 +4,9 @@ Every controller implements stable-baselines3's signature::
 
     predict(observation, state=None, episode_start=None, deterministic=True) -> (action, state)
 
-so one evaluator runs them all. Classical controllers keep their internal state (observer,
-reference model, integrators) per environment index and reset it where ``episode_start`` is
-true (and on the first call).
+so one evaluator runs them all. Classical controllers are batched: they keep their internal state (observer,
+reference model, integrators) as arrays with one row per environment, and restart a row where
+``episode_start`` is true (every row on the first call).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["ActionMapper", "ClassicalPolicy", "ObservationReader", "Policy"]
+__all__ = ["ActionMapper", "ClassicalPolicy", "ObservationReader", "Policy", "rows_matvec"]
 
 
 @runtime_checkable
@@ -81,11 +81,26 @@ class ActionMapper:
         return np.clip(np.asarray(du) / self.half_range, -1.0, 1.0).astype(np.float32)
 
 
-class ClassicalPolicy:
-    """Base class for stateful classical controllers with SB3's ``predict``.
+def rows_matvec(matrix: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """``rows @ matrix.T`` for a batch of row vectors, each row's result independent of the batch.
 
-    Subclasses implement :meth:`_initial_state` (shape of the per-env state) and
-    :meth:`_act(observation, state) -> (du, new_state)`` on one env's observation.
+    BLAS's matrix product sums a row's products in an order that depends on the batch size, so
+    a vehicle's last bits (and through them its trajectory) would depend on which other
+    vehicles share its batch; ``einsum`` sums each row alone. ``(m, n), (N, n) -> (N, m)``.
+    """
+    return np.einsum("ij,nj->ni", matrix, rows)
+
+
+class ClassicalPolicy:
+    """Base class for stateful classical controllers with SB3's ``predict``, batched over rows.
+
+    Subclasses implement :meth:`_initial_state` (the internal state of ``n`` fresh episodes: a
+    dict of arrays whose first axis is the row) and :meth:`_act` (one control period of every
+    row: observations ``(N, m)`` to normalized actions ``(N, n_inputs)``, updating the state
+    dict). ``predict`` keeps the state between calls and restarts the rows whose
+    ``episode_start`` is true (every row on the first call, or when the batch size changes).
+    Row ``i``'s actions depend only on row ``i``'s observations: every product is taken row by
+    row (:func:`rows_matvec`), so a vehicle flies the same bits alone or in any batch.
     """
 
     #: Env kwargs this controller needs (the evaluator applies them), e.g. full observation.
@@ -93,17 +108,23 @@ class ClassicalPolicy:
     name: str = "classical"
 
     def __init__(self) -> None:
-        self._states: list[Any] = []
+        self._state: dict[str, np.ndarray] | None = None
+        self._rows = 0
 
-    def _initial_state(self) -> Any:
+    def _initial_state(self, n: int) -> dict[str, np.ndarray]:
         raise NotImplementedError
 
-    def _act(self, observation: np.ndarray, state: Any) -> tuple[np.ndarray, Any]:
+    def _act(self, observation: np.ndarray, state: dict[str, np.ndarray]) -> np.ndarray:
         raise NotImplementedError
 
     def reset(self) -> None:
-        """Forget every env's internal state."""
-        self._states = []
+        """Forget every row's internal state."""
+        self._state, self._rows = None, 0
+
+    @property
+    def state(self) -> dict[str, np.ndarray] | None:
+        """The internal state of every row (``None`` before the first call): read it, do not write it."""
+        return self._state
 
     def predict(
         self,
@@ -116,15 +137,13 @@ class ClassicalPolicy:
         single = obs.ndim == 1
         batch = obs[None] if single else obs
         n = batch.shape[0]
-        starts = np.zeros(n, dtype=bool) if episode_start is None else np.atleast_1d(episode_start).astype(bool)
-        if len(self._states) != n:
-            self._states = [self._initial_state() for _ in range(n)]
-            starts = np.ones(n, dtype=bool)
-        actions = []
-        for i in range(n):
-            if starts[i]:
-                self._states[i] = self._initial_state()
-            action, self._states[i] = self._act(batch[i], self._states[i])
-            actions.append(action)
-        out = np.stack(actions).astype(np.float32)
+        if self._state is None or self._rows != n:
+            self._state, self._rows = self._initial_state(n), n
+        elif episode_start is not None:
+            restart = np.flatnonzero(np.atleast_1d(episode_start))
+            if restart.size:
+                fresh = self._initial_state(restart.size)
+                for key, value in fresh.items():
+                    self._state[key][restart] = value
+        out = np.asarray(self._act(batch, self._state), dtype=np.float32)
         return (out[0] if single else out), None

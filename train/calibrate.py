@@ -65,14 +65,14 @@ class BumplessLQR(LQRIntegralPolicy):
         self._start = np.zeros(self._p)
         self._used = np.flatnonzero(np.abs(self.kx).sum(axis=1) > 0)
 
-    def _initial_state(self) -> np.ndarray:
-        return self._start.copy()
+    def _initial_state(self, n: int) -> dict[str, np.ndarray]:
+        return {"integral": np.tile(self._start, (n, 1))}
 
     def match(self, observation: np.ndarray, action: np.ndarray) -> None:
-        """Take the integral state that reproduces ``action`` at ``observation``."""
-        x = self.reader.measured(observation, self.states) * self.tx_inv
+        """Take the integral state that reproduces ``action`` at ``observation`` (one row)."""
+        x = self.scaled_state(np.atleast_2d(observation))[0]
         rows = self._used
-        rhs = -self.kx[rows] @ x - np.asarray(action, dtype=float)[rows]
+        rhs = -self.kx[rows] @ x - np.asarray(action, dtype=float).reshape(-1)[rows]
         self._start = np.linalg.lstsq(self.ki[rows], rhs, rcond=None)[0]
 
 
@@ -84,20 +84,24 @@ class SwitchAtOnset(ClassicalPolicy):
         self._before, self._after, self._onset, self._dt = before, after, onset_s, env.unwrapped.control_dt
         self.name = "fault_aware_lqr"
 
-    def _initial_state(self) -> tuple[int, np.ndarray]:
-        return 0, np.zeros(2)
+    def _initial_state(self, n: int) -> dict[str, np.ndarray]:
+        if n != 1:
+            raise ValueError(f"SwitchAtOnset flies one episode at a time (its onset is that episode's), got {n} rows")
+        return {"step": np.zeros(1, dtype=np.int64), "last": np.zeros((1, 2))}
 
-    def _act(self, observation: np.ndarray, state: tuple[int, np.ndarray]) -> tuple[np.ndarray, Any]:
-        step, last = state
+    def _act(self, observation: np.ndarray, state: dict[str, np.ndarray]) -> np.ndarray:
+        step = int(state["step"][0])
         t = step * self._dt
         if t < self._onset:
             action, _ = self._before.predict(observation, episode_start=np.array([step == 0]))
         else:
             switching = t - self._dt < self._onset
             if switching:
-                self._after.match(observation, last)
+                self._after.match(observation[0], state["last"][0])
             action, _ = self._after.predict(observation, episode_start=np.array([switching]))
-        return action, (step + 1, np.asarray(action, dtype=float))
+        state["step"] += 1
+        state["last"] = np.asarray(action, dtype=float).reshape(1, -1)
+        return action
 
 
 def _input_gains(faults: list[dict[str, Any]], names: tuple[str, ...]) -> tuple[float, ...]:

@@ -158,14 +158,9 @@ def _plot_tracking(runs: dict[str, tuple[Any, dict[str, Any]]], path_prefix: Pat
 
 def seed000(out: Path, seeds: int) -> Path:
     """Figs. 1–4 of seed 000, what is and is not possible with (h, V) only, the weighted design, and the report."""
+    from baselines.linear import lqr_gain
     from baselines.lqr import LQRIntegralPolicy
-    from baselines.observer_ftc import (
-        WEIGHTED_LQR_Q_OUTPUT,
-        ObserverFTCPolicy,
-        design_observer_ftc,
-        lqr_gain,
-        stability_range,
-    )
+    from baselines.observer_ftc import WEIGHTED_LQR_Q_OUTPUT, ObserverFTCPolicy, design_observer_ftc, stability_range
 
     out.mkdir(parents=True, exist_ok=True)
     env = gym.make("HypersonicSensorFault-v0")
@@ -783,8 +778,8 @@ def _robust_lines(seeds: int) -> list[str]:
     """Certificate and flights of ``robust_state_feedback`` on both vehicles, against ``lqr_integral``."""
     from baselines.fuzzy.policy import FuzzyPDCPolicy
     from baselines.fuzzy.reliable import BOUNDED_DECAY_RATE
+    from baselines.linear import ScaledPlant
     from baselines.lqr import LQRIntegralPolicy
-    from baselines.observer_ftc import ScaledPlant
     from baselines.robust import ROBUST_FAULT_BOUNDS, robust_design, verify_robust_design
     from hv_envs.faults.scenarios import get_scenario
 

@@ -144,15 +144,18 @@ class FuzzyPDCPolicy(ClassicalPolicy):
         self._tx_inv = 1.0 / np.diag(ts.Tx)
         self._y_inv = self._tx_inv[list(base.vehicle.output_states)] / INTEGRAL_SCALE_S
         self._v_trim, self._alpha_trim = ts.x_trim[1], ts.x_trim[2]
+        self._errors = tuple(f"err_{c}" for c in self.outputs)
         self._dt = base.control_dt
 
-    def _initial_state(self) -> np.ndarray:
-        return np.zeros(len(self.outputs))
+    def _initial_state(self, n: int) -> dict[str, np.ndarray]:
+        return {"integral": np.zeros((n, len(self.outputs)))}
 
-    def _act(self, observation: np.ndarray, integral: np.ndarray):
+    def _act(self, observation: np.ndarray, state: dict[str, np.ndarray]) -> np.ndarray:
         dx = self.reader.measured(observation, self.states)
-        h = self.design.ts.weights(self._v_trim + dx[1], self._alpha_trim + dx[2])
-        k = np.tensordot(h, self.design.K, axes=1)
-        u = np.clip(k @ np.concatenate([dx * self._tx_inv, integral]), -1.0, 1.0)
-        error = self.reader.read(observation, tuple(f"err_{c}" for c in self.outputs))
-        return u, integral + self._dt * error * self._y_inv
+        h = self.design.ts.weights(self._v_trim + dx[:, 1], self._alpha_trim + dx[:, 2])
+        k = np.einsum("nr,rij->nij", h, self.design.K)
+        zeta = np.concatenate([dx * self._tx_inv, state["integral"]], axis=1)
+        u = np.clip(np.einsum("nij,nj->ni", k, zeta), -1.0, 1.0)
+        error = self.reader.read(observation, self._errors)
+        state["integral"] = state["integral"] + self._dt * error * self._y_inv
+        return u

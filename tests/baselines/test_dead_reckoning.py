@@ -6,8 +6,8 @@ import pytest
 
 import hv_envs  # noqa: F401
 from baselines.dead_reckoning import AnalyticRedundancy, DeadReckoningLQR
+from baselines.linear import ScaledPlant
 from baselines.lqr import LQRIntegralPolicy
-from baselines.observer_ftc import ScaledPlant
 from hv_envs.faults.scenarios import Scenario
 from hv_envs.faults.spec import FaultSpec
 from hv_envs.metrics import episode_metrics

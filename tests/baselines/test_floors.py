@@ -6,6 +6,7 @@ import pytest
 from scipy.linalg import solve_continuous_are
 
 import hv_envs  # noqa: F401
+from baselines.linear import ScaledPlant
 from baselines.lmi import hinf_norm
 from baselines.lmi.floors import (
     hinf_central_controller,
@@ -13,7 +14,7 @@ from baselines.lmi.floors import (
     hinf_output_feedback_floor,
     stabilizing_riccati,
 )
-from baselines.observer_ftc import ScaledPlant, closed_loop, design_observer_ftc
+from baselines.observer_ftc import closed_loop, design_observer_ftc
 
 
 @pytest.fixture(scope="module")

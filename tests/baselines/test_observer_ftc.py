@@ -6,13 +6,12 @@ import pytest
 
 import hv_envs  # noqa: F401
 from baselines.exceptions import SynthesisInfeasible
+from baselines.linear import ScaledPlant, lqr_gain
 from baselines.lqr import LQRIntegralPolicy
 from baselines.observer_ftc import (
     ObserverFTCPolicy,
-    ScaledPlant,
     design_observer_ftc,
     fixed_k_synthesis,
-    lqr_gain,
     reference_model,
     stability_range,
     theorem2,

@@ -162,7 +162,7 @@ def test_a_direct_law_with_innovations_observes_what_lqr_dead_reckoning_integrat
     for step in range(600):
         seen = law.observe(obs[None])[0]
         np.testing.assert_array_equal(seen[:n], obs)
-        np.testing.assert_allclose(seen[n : n + 2] * 10.0, pilot._states[0]["integral"] if step else 0.0, atol=1e-6)
+        np.testing.assert_allclose(seen[n : n + 2] * 10.0, pilot.state["integral"][0] if step else 0.0, atol=1e-6)
         action = pilot.predict(obs, episode_start=np.array([step == 0]))[0]
         np.testing.assert_array_equal(law.act(obs[None], action[None])[0], plain.act(obs[None], action[None])[0])
         obs, _, terminated, _, _ = env.step(action)
