@@ -24,7 +24,7 @@ leaderboard: $(STAMP)
 	$(PY) -m train.leaderboard
 
 reproduce: $(STAMP)
-	$(PY) -m train.reproduce all
+	$(PY) -m train.papers.reproduce all
 
 # A wheel with the rl-zoo hyper-parameters and the zoo agents as package data (into dist/).
 # Install it after torch==2.13.0: pip install torch==2.13.0 && pip install "dist/<wheel>[train,baselines,plot]"

@@ -28,7 +28,7 @@ faults other than a gain on h or V (biases, drifts, frozen sensors, actuator fau
 identified and leave the estimates near 1 or biased; the linear V redundancy degrades far from
 trim. With no fault it behaves as ``lqr_integral`` once the estimates settle at 1. Under
 actuator effectiveness loss it reads the missing thrust as a low f_V and tracks V worse than
-``lqr_integral`` (``python -m train.reproduce references``).
+``lqr_integral`` (``python -m train.papers.reproduce references``).
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ class LQRIntegralPolicy(ClassicalPolicy):
     fault-tolerant design must beat.
 
     ``input_gains`` and ``integrated`` make a fault-AWARE variant for the suite's calibration
-    (``train.calibrate``): the design plant's input matrix becomes ``B diag(input_gains)`` (an
+    (``train.papers.calibrate``): the design plant's input matrix becomes ``B diag(input_gains)`` (an
     actuator's known effectiveness; 0 = stuck, the input is then not used) and only the named
     outputs are integrated (one input cannot hold two integrators).
     """

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from step_throughput import steps_per_second
 
-from train.leaderboard import run
+from train.leaderboard.main import run
 
 
 def main() -> None:

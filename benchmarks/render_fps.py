@@ -16,7 +16,7 @@ import numpy as np
 
 import hv_envs  # noqa: F401
 from hv_envs.rendering import StripChart
-from train.policies import build_policy
+from train.leaderboard.registry import build_policy
 
 
 def main() -> None:

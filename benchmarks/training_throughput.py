@@ -1,4 +1,4 @@
-"""End-to-end PPO training throughput: ``python -m train.sb3 --algo ppo`` on the batched env vs DummyVecEnv.
+"""End-to-end PPO training throughput: ``python -m train.agents.sb3 --algo ppo`` on the batched env vs DummyVecEnv.
 
     python benchmarks/training_throughput.py [--env HypersonicSensorFault-v0] [--timesteps 40960]
 
@@ -13,7 +13,7 @@ import csv
 import tempfile
 from pathlib import Path
 
-from train.sb3 import TrainArgs, train
+from train.agents.sb3 import TrainArgs, train
 
 
 def training_steps_per_second(env_id: str, timesteps: int, vec_env: str, directory: Path, config: str | None) -> float:

@@ -107,7 +107,7 @@ def main() -> None:
 
     from stable_baselines3.common.env_util import make_vec_env
 
-    from train.vec_env import make_sb3_vec_env
+    from train.agents.vec_env import make_sb3_vec_env
 
     n, n_steps = 16, 256
     env_id = "HypersonicSensorFault-v0"

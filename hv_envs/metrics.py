@@ -2,7 +2,7 @@
 
 All functions are pure. Units: ft and ft/s for the errors of h and V, s for times; normalized
 quantities are fractions (0.05 = 5 %). An :class:`EpisodeLog` is what
-``train.evaluate.run_episode`` records from ``info`` at every step.
+``train.eval.runner.run_episode`` records from ``info`` at every step.
 """
 
 from __future__ import annotations

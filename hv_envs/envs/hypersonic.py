@@ -148,7 +148,7 @@ class HypersonicEnv(TaskView, gym.Env[np.ndarray, np.ndarray]):
 
     ``reset(options=...)`` accepts ``scenario``, ``faults``, ``command``, ``disturbance`` and
     ``episode_s`` for that episode only. Without options, an ``episode_sampler`` (e.g.
-    ``train.training_env.TrainingSampler``) draws them from a seed taken from ``np_random``.
+    ``train.agents.training_env.TrainingSampler``) draws them from a seed taken from ``np_random``.
     Every keyword is validated at construction (``ValueError`` naming it).
 
     ## Version History

@@ -14,7 +14,7 @@ Families
     combination. Each draws its fault size in its tier's band, its onset in a window and the
     command's size and sign (:data:`HELD_OUT_COMMAND`), so seeds are replicates. Tiers are
     calibrated by effect on the fault-unaware ``lqr_integral``: ``easy`` >= 1.2x its fault-free
-    score, ``medium`` >= 2x, ``hard`` >= 5x or a departure (``python -m train.calibrate``).
+    score, ``medium`` >= 2x, ``hard`` >= 5x or a departure (``python -m train.papers.calibrate``).
 ``validation``
     Held-out-like scenarios for choosing checkpoints and gains; the leaderboard never flies them.
 """
@@ -247,19 +247,19 @@ def _tiered(
 
 
 def _held_out() -> list[Scenario]:
-    """The held-out suite, calibrated by effect on the fault-unaware ``lqr_integral`` (``python -m train.calibrate``).
+    """The held-out suite, calibrated by effect on the fault-unaware ``lqr_integral`` (``train.papers.calibrate``).
 
     Bands are the ranges each tier draws its magnitude from (per episode, per channel); onsets
     are drawn in :data:`ONSET_WINDOW_S` (or :data:`LATE_ONSET_WINDOW_S`) and the command's size
     and sign in :data:`HELD_OUT_COMMAND`. Kinds whose effect on the reference jumps from nothing
     to a departure (every elevator fault: the airframe is pitch-unstable and the reference flies
     the climb on Phi) have one tier only, the one their effect reaches while the vehicle is still
-    recoverable in principle; ``train.calibrate`` shows a fault-aware design flying them where one
+    recoverable in principle; ``train.papers.calibrate`` shows a fault-aware design flying them where one
     exists. Single tiers and why:
 
     * elevator stuck (at its position, or jammed at an offset) for the rest of the flight, range
       limit, rate limit, and a frozen altitude sensor: the reference is unaffected by short or small
-      faults and departs just beyond (``python -m train.calibrate --probes``: stuck 3 s, range
+      faults and departs just beyond (``python -m train.papers.calibrate --probes``: stuck 3 s, range
       +/-1.8 deg, rate 0.15 deg/s: 1.00x; frozen 15 s: 1.4x); only ``hard``. A fault-aware LQR
       flies each (Phi-only design for the stuck elevator, slower integral action for the others).
     * ``midflight_actuator_loss``: a loss to 0.45 departs (Phi can no longer give the trim thrust,

@@ -10,7 +10,7 @@ from baselines.lqr import LQRIntegralPolicy
 from hv_envs.faults.scenarios import Scenario
 from hv_envs.faults.spec import FaultSpec
 from hv_envs.metrics import episode_metrics
-from train.evaluate import run_episode
+from train.eval.runner import run_episode
 
 
 def _scenario(f_h, f_v):
@@ -45,7 +45,7 @@ def test_bad_settings_raise(kwargs):
 
 
 def test_registry_builds_the_new_fast_policies():
-    from train.policies import BUILTIN, build_policy
+    from train.leaderboard.registry import BUILTIN, build_policy
 
     for name in ("active_sensor_gain_lqr", "observer_ftc_weighted"):
         spec = BUILTIN[name]

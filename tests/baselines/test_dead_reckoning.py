@@ -11,7 +11,7 @@ from baselines.lqr import LQRIntegralPolicy
 from hv_envs.faults.scenarios import Scenario
 from hv_envs.faults.spec import FaultSpec
 from hv_envs.metrics import episode_metrics
-from train.evaluate import run_episode
+from train.eval.runner import run_episode
 
 
 def _score(env, policy, seed=0):

@@ -196,7 +196,7 @@ def test_policies_sampled_loops_are_stable_at_the_design_fault(env, ftc, weighte
 
 
 def test_gain_margin_ceiling_uses_a_true_rhp_zero(env):
-    from train.reproduce import gain_margin_ceiling
+    from train.papers.reproduce import gain_margin_ceiling
 
     plant = ScaledPlant.from_env(env)
     pole, zero, ceiling = gain_margin_ceiling(plant)

@@ -132,7 +132,7 @@ def test_sb3_vec_env_adapter_checks():
     from stable_baselines3.common.vec_env import VecEnv
     from stable_baselines3.common.vec_env.base_vec_env import VecEnvWrapper  # noqa: F401
 
-    from train.vec_env import make_sb3_vec_env
+    from train.agents.vec_env import make_sb3_vec_env
 
     venv = make_sb3_vec_env("HypersonicSensorFault-v0", 4, scenario="nominal", episode_s=0.2)
     assert isinstance(venv, VecEnv)
@@ -270,7 +270,7 @@ def test_vector_env_equals_single_envs_for_the_other_modes(kwargs):
 
 
 def test_episode_sampler_runs_the_training_distribution_batched():
-    from train.training_env import TrainingSampler
+    from train.agents.training_env import TrainingSampler
 
     sampler = TrainingSampler("sensor", episode_s=0.4)
     rows = [None] * 3

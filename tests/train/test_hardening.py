@@ -11,9 +11,9 @@ import pytest
 import yaml
 
 import hv_envs  # noqa: F401
-from train.sb3 import HYPERPARAMS_DIR, build_parser, parse_hyperparameter
+from train.agents.sb3 import HYPERPARAMS_DIR, build_parser, parse_hyperparameter
 
-# ------------------------------------------------------------------ config strings (train.sb3)
+# ------------------------------------------------------------------ config strings (train.agents.sb3)
 
 
 def test_every_shipped_hyperparameter_string_parses():
@@ -60,7 +60,7 @@ def test_code_in_a_config_string_is_refused(text):
 
 def test_sb3_cli_help_prog_and_progress_bar_pair(capsys):
     parser = build_parser()
-    assert parser.prog == "python -m train.sb3"
+    assert parser.prog == "python -m train.agents.sb3"
     for action in parser._actions:
         assert action.help, f"{action.option_strings} has no help"
     assert parser.parse_args(["--no-progress-bar"]).progress_bar is False
@@ -71,12 +71,12 @@ def test_sb3_cli_help_prog_and_progress_bar_pair(capsys):
     assert "must be a JSON object" in capsys.readouterr().err
 
 
-# ------------------------------------------------------------------ the executor (train.evaluate)
+# ------------------------------------------------------------------ the executor (train.eval.runner)
 
 _INTERRUPTED_RUN = """
 import json, sys, time
 from pathlib import Path
-import train.evaluate as ev
+import train.eval.runner as ev
 
 out = Path(sys.argv[1])
 fly = ev.run_job
@@ -89,8 +89,8 @@ def marked(job, trace_every=0):  # runs in the workers (fork): marks when each e
 
 
 ev.run_job = marked
-jobs = [ev.Job("tests.train.test_evaluate:user_factory", "HypersonicSensorFault-v0", "nominal", s, {"episode_s": 4.0})
-        for s in range(400)]
+jobs = [ev.Job("tests.train.eval.test_runner:user_factory", "HypersonicSensorFault-v0", "nominal", s,
+               {"episode_s": 4.0}) for s in range(400)]
 store = (out / "records.jsonl").open("a")
 try:
     ev.evaluate(jobs, workers=2, on_record=lambda r: (store.write(json.dumps(r["seed"]) + "\\n"), store.flush()))
@@ -132,13 +132,13 @@ def test_ctrl_c_stops_the_local_executor_at_once_and_keeps_every_finished_episod
 
 @pytest.mark.parametrize("workers", [0, -3, 1.5, "2", True])
 def test_bad_worker_counts_are_refused(workers):
-    from train.evaluate import evaluate
+    from train.eval.runner import evaluate
 
     with pytest.raises(ValueError, match=f"workers={workers!r} is not allowed"):
         evaluate([], workers=workers)
 
 
-# ------------------------------------------------------------------ loading agents (train.policies)
+# ------------------------------------------------------------------ loading agents (train.leaderboard.registry)
 
 ENV_ID = "HypersonicSensorFault-v0"
 AGENT_KWARGS = {"observation": "full", "include_last_action": True, "reference_rate": True, "output_rates": True}
@@ -146,9 +146,9 @@ AGENT_KWARGS = {"observation": "full", "include_last_action": True, "reference_r
 
 @pytest.fixture(scope="module")
 def our_run(tmp_path_factory):
-    """A tiny ``python -m train.sb3`` run (PPO, full observation and last action, VecNormalize)."""
-    import train.sb3 as sb3_module
-    from train.sb3 import TrainArgs, train
+    """A tiny ``python -m train.agents.sb3`` run (PPO, full observation and last action, VecNormalize)."""
+    import train.agents.sb3 as sb3_module
+    from train.agents.sb3 import TrainArgs, train
 
     original = sb3_module.load_hyperparams
     sb3_module.load_hyperparams = lambda args: {
@@ -197,8 +197,8 @@ def rl_zoo_run(tmp_path_factory):
 
 
 def test_our_own_run_flies_with_its_env_kwargs_and_normalization(our_run, capsys):
-    from train.evaluate import Job, run_job
-    from train.policies import policy_spec, read_agent_run
+    from train.eval.runner import Job, run_job
+    from train.leaderboard.registry import policy_spec, read_agent_run
 
     run = read_agent_run(our_run / "model.zip")
     assert run.source == "hv-ftc-bench run" and run.env_kwargs == AGENT_KWARGS and run.obs_mean.shape == (17,)
@@ -221,7 +221,7 @@ def test_training_prints_the_tensorboard_directory(our_run):
 def test_rl_zoo3_run_reads_args_yml_and_vecnormalize(rl_zoo_run):
     import gymnasium as gym
 
-    from train.policies import ZooAgent, policy_spec, read_agent_run
+    from train.leaderboard.registry import ZooAgent, policy_spec, read_agent_run
 
     run_dir, venv = rl_zoo_run
     model_path = run_dir / f"{ENV_ID}.zip"
@@ -239,7 +239,7 @@ def test_rl_zoo3_run_reads_args_yml_and_vecnormalize(rl_zoo_run):
 def test_an_unsafe_yml_tag_in_an_rl_zoo_run_is_refused(rl_zoo_run, tmp_path):
     import shutil
 
-    from train.policies import read_agent_run
+    from train.leaderboard.registry import read_agent_run
 
     run_dir = tmp_path / "run"
     shutil.copytree(rl_zoo_run[0], run_dir)
@@ -252,7 +252,7 @@ def test_an_unsafe_yml_tag_in_an_rl_zoo_run_is_refused(rl_zoo_run, tmp_path):
 def test_an_observation_mismatch_fails_early_naming_the_env_kwargs(our_run, tiny_bare_zip):
     import gymnasium as gym
 
-    from train.policies import build_policy
+    from train.leaderboard.registry import build_policy
 
     with pytest.raises(ValueError, match=r"observes shape \(17,\) but the env .* gives \(8,\).*include_last_action"):
         build_policy(str(our_run / "model.zip"), gym.make(ENV_ID))
@@ -274,7 +274,7 @@ def tiny_bare_zip(tmp_path_factory):
 def test_a_corrupted_zip_is_a_value_error_naming_the_file(tmp_path, tiny_bare_zip):
     import zipfile
 
-    from train.policies import ZooAgent, policy_spec
+    from train.leaderboard.registry import ZooAgent, policy_spec
 
     garbage = tmp_path / "garbage.zip"
     garbage.write_bytes(b"not a zip at all")
@@ -302,13 +302,13 @@ def test_a_corrupted_zip_is_a_value_error_naming_the_file(tmp_path, tiny_bare_zi
 def test_zoo_add_takes_an_rl_zoo3_run(rl_zoo_run, tmp_path, monkeypatch):
     import gymnasium as gym
 
-    import train.policies
-    import train.zoo
-    from train.policies import build_policy, policy_spec
+    import train.leaderboard.registry
+    import train.leaderboard.zoo
+    from train.leaderboard.registry import build_policy, policy_spec
 
-    monkeypatch.setattr(train.zoo, "ZOO_DIR", tmp_path / "zoo")
-    monkeypatch.setattr(train.policies, "ZOO_DIR", tmp_path / "zoo")
-    target = train.zoo.add(rl_zoo_run[0], "ppo_from_rl_zoo", card=False)
+    monkeypatch.setattr(train.leaderboard.zoo, "ZOO_DIR", tmp_path / "zoo")
+    monkeypatch.setattr(train.leaderboard.registry, "ZOO_DIR", tmp_path / "zoo")
+    target = train.leaderboard.zoo.add(rl_zoo_run[0], "ppo_from_rl_zoo", card=False)
     card = json.loads((target / "card.json").read_text())
     assert (card["algo"], card["env_id"], card["env_kwargs"], card["timesteps"]) == ("ppo", ENV_ID, AGENT_KWARGS, 64)
     stats = json.loads((target / "obs_normalization.json").read_text())
@@ -318,17 +318,21 @@ def test_zoo_add_takes_an_rl_zoo3_run(rl_zoo_run, tmp_path, monkeypatch):
     assert spec.env_kwargs == AGENT_KWARGS and spec.env_ids == (ENV_ID,)
     agent = build_policy("zoo/ppo_from_rl_zoo", gym.make(ENV_ID, **AGENT_KWARGS))
     assert agent.predict(gym.make(ENV_ID, **AGENT_KWARGS).reset(seed=0)[0])[0].shape == (2,)
-    with pytest.raises(ValueError, match="neither a train.sb3 run"):
-        train.zoo.add(tmp_path, "nothing", card=False)
+    with pytest.raises(ValueError, match="neither a train.agents.sb3 run"):
+        train.leaderboard.zoo.add(tmp_path, "nothing", card=False)
 
 
-@pytest.mark.parametrize("module", ["train.sb3", "train.zoo", "train.leaderboard"])
-def test_every_cli_flag_has_help_and_the_prog_is_python_m(module):
+@pytest.mark.parametrize(
+    ("module", "command"),
+    [("train.agents.sb3", "train.agents.sb3"), ("train.leaderboard.zoo", "train.leaderboard.zoo"),
+     ("train.leaderboard.main", "train.leaderboard")],
+)  # fmt: skip
+def test_every_cli_flag_has_help_and_the_prog_is_python_m(module, command):
     import argparse
     import importlib
 
     parser = importlib.import_module(module).build_parser()
-    assert parser.prog == f"python -m {module}"
+    assert parser.prog == f"python -m {command}"
     parsers = [parser] + [
         sub
         for action in parser._actions
@@ -344,7 +348,7 @@ def test_every_cli_flag_has_help_and_the_prog_is_python_m(module):
 
 
 def test_a_torn_last_line_is_repaired_and_the_next_record_starts_a_fresh_line(tmp_path):
-    from train.leaderboard import _append_record, _load_done, repair_store
+    from train.leaderboard.main import _append_record, _load_done, repair_store
 
     store = tmp_path / "episodes.jsonl"
     first, second, third = ({"key": k, "score": i} for i, k in enumerate("abc"))
@@ -366,7 +370,7 @@ def test_a_torn_last_line_is_repaired_and_the_next_record_starts_a_fresh_line(tm
 
 
 def test_a_resumed_leaderboard_refies_only_the_torn_episode(tmp_path):
-    from train import leaderboard
+    from train.leaderboard import main as leaderboard
 
     kwargs = dict(
         suite_name="smoke",
@@ -414,7 +418,7 @@ def test_plots_show_measured_beside_true_fault_onset_departures_and_label_every_
     from matplotlib.figure import Figure
 
     from hv_envs.rendering import FAULT_ONSET_COLOR
-    from train.leaderboard import Suite, write_plots
+    from train.leaderboard.main import Suite, write_plots
 
     saved = {}
     original = Figure.savefig
@@ -448,7 +452,7 @@ def test_plots_show_measured_beside_true_fault_onset_departures_and_label_every_
 
 
 def test_leaderboard_cli_refuses_bad_worker_counts_and_reports_ctrl_c(monkeypatch, capsys):
-    from train import leaderboard
+    from train.leaderboard import main as leaderboard
 
     for bad in ("-3", "0", "two"):
         with pytest.raises(SystemExit):

@@ -51,10 +51,10 @@ def test_the_wheel_declares_the_console_scripts(wheel):
     (entry_points,) = [n for n in archive.namelist() if n.endswith(".dist-info/entry_points.txt")]
     text = archive.read(entry_points).decode()
     for script, target in [
-        ("hv-train", "train.sb3:main"),
-        ("hv-leaderboard", "train.leaderboard:main"),
-        ("hv-zoo", "train.zoo:main"),
-        ("hv-reproduce", "train.reproduce:main"),
+        ("hv-train", "train.agents.sb3:main"),
+        ("hv-leaderboard", "train.leaderboard.main:main"),
+        ("hv-zoo", "train.leaderboard.zoo:main"),
+        ("hv-reproduce", "train.papers.reproduce:main"),
     ]:
         assert f"{script} = {target}" in text
     metadata = archive.read(entry_points.replace("entry_points.txt", "METADATA")).decode()

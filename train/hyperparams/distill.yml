@@ -1,6 +1,6 @@
-# A recurrent residual on lqr_integral for the sensor ids (python -m train.distill), keyed by env id:
+# A recurrent residual on lqr_integral for the sensor ids (python -m train.agents.distill), keyed by env id:
 # sb3-contrib RecurrentPPO's MlpLstmPolicy, taught by DAgger to shift the LQR integrators' input by the
-# dead-reckoning innovation that it must infer from the observation history (train.distill). `residual`:
+# dead-reckoning innovation that it must infer from the observation history (train.agents.distill). `residual`:
 # the law's authority; innovation_steps false: the agent sees no redundancy's residual, only the
 # raw observations (chosen on validation, seed 0 rigid: 0.142 vs 0.167 with the residual's last step).
 # `distill`: DAgger iterations, the actor LSTM's initial forget-gate bias (open_forget_gates), env
@@ -11,7 +11,7 @@
 HypersonicSensorFault-v0:
   n_envs: 256
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: sensor
         episode_s: 60.0
   residual:
@@ -31,7 +31,7 @@ HypersonicSensorFault-v0:
 FlexibleHypersonicSensorFault-v0:
   n_envs: 256
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: sensor
         episode_s: 100.0
   residual:

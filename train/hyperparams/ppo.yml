@@ -1,4 +1,4 @@
-# rl-zoo hyper-parameters, keyed by env id. Used by `python -m train.sb3` and by
+# rl-zoo hyper-parameters, keyed by env id. Used by `python -m train.agents.sb3` and by
 # `python -m rl_zoo3.train --algo ppo --env <id> --gym-packages hv_envs -conf train/hyperparams/ppo.yml
 #  --env-kwargs observation:"'full'" include_last_action:True reference_rate:True output_rates:True`
 #  (see env_kwargs.yml). gamma 0.995: a 10 s horizon against the prefilter's 10-30 s time constants.
@@ -12,7 +12,7 @@ HypersonicSensorFault-v0:
   n_envs: 16
   normalize: true
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: sensor
         episode_s: 60.0
   n_steps: 256
@@ -31,7 +31,7 @@ HypersonicActuatorFault-v0:
   n_envs: 16
   normalize: true
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: actuator
         episode_s: 60.0
   n_steps: 256
@@ -50,7 +50,7 @@ FlexibleHypersonicSensorFault-v0:
   n_envs: 16
   normalize: true
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: sensor
         episode_s: 60.0
   n_steps: 256
@@ -69,7 +69,7 @@ FlexibleHypersonicActuatorFault-v0:
   n_envs: 16
   normalize: true
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: actuator
         episode_s: 60.0
   n_steps: 256

@@ -1,5 +1,5 @@
 # sb3-contrib RecurrentPPO (an LSTM policy that can infer a fault from the history of its
-# observations), keyed by env id; `python -m train.sb3 --algo recurrent_ppo` and rl-zoo3's
+# observations), keyed by env id; `python -m train.agents.sb3 --algo recurrent_ppo` and rl-zoo3's
 # `--algo ppo_lstm` with this file.
 HypersonicSensorFault-v0:
   n_timesteps: 1000000
@@ -7,7 +7,7 @@ HypersonicSensorFault-v0:
   n_envs: 16
   normalize: true
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: sensor
         episode_s: 60.0
   n_steps: 256
@@ -26,7 +26,7 @@ HypersonicActuatorFault-v0:
   n_envs: 16
   normalize: true
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: actuator
         episode_s: 60.0
   n_steps: 256
@@ -45,7 +45,7 @@ FlexibleHypersonicSensorFault-v0:
   n_envs: 16
   normalize: true
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: sensor
         episode_s: 100.0
   n_steps: 256
@@ -64,7 +64,7 @@ FlexibleHypersonicActuatorFault-v0:
   n_envs: 16
   normalize: true
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: actuator
         episode_s: 100.0
   n_steps: 256

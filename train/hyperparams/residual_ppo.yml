@@ -1,15 +1,15 @@
-# Residual agents on lqr_integral (python -m train.sb3 --algo ppo --residual), keyed by env id.
-# rl-zoo3 cannot build the residual's base law (train.residual.ResidualVecEnv needs the env's
-# linearization), so this file is for train.sb3 only. `residual` sets the law's authority (shift
+# Residual agents on lqr_integral (python -m train.agents.sb3 --algo ppo --residual), keyed by env id.
+# rl-zoo3 cannot build the residual's base law (train.agents.residual.ResidualVecEnv needs the env's
+# linearization), so this file is for train.agents.sb3 only. `residual` sets the law's authority (shift
 # of the integrator's input in scaled units, residual input in action units) and the steps during
-# which the actor is held at zero while the critic learns (train.residual.CriticWarmup).
+# which the actor is held at zero while the critic learns (train.agents.residual.CriticWarmup).
 HypersonicSensorFault-v0:
   n_timesteps: 1000000
   policy: MlpPolicy
   n_envs: 16
   normalize: true
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: sensor
         episode_s: 60.0
   residual:
@@ -32,7 +32,7 @@ HypersonicActuatorFault-v0:
   n_envs: 16
   normalize: true
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: actuator
         episode_s: 60.0
   residual:
@@ -55,7 +55,7 @@ FlexibleHypersonicSensorFault-v0:
   n_envs: 16
   normalize: true
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: sensor
         episode_s: 100.0
   residual:
@@ -78,7 +78,7 @@ FlexibleHypersonicActuatorFault-v0:
   n_envs: 16
   normalize: true
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: actuator
         episode_s: 100.0
   residual:

@@ -1,4 +1,4 @@
-# Ablation of the residual recipe (train.campaign's ablation_residual_linear_*): the actor is
+# Ablation of the residual recipe (train.agents.campaign's ablation_residual_linear_*): the actor is
 # linear in the normalized observation (no hidden layer), the structure of a feedforward and
 # gain correction, with far fewer parameters for the noisy updates to drift.
 HypersonicSensorFault-v0:
@@ -7,7 +7,7 @@ HypersonicSensorFault-v0:
   n_envs: 16
   normalize: true
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: sensor
         episode_s: 60.0
   residual:
@@ -30,7 +30,7 @@ HypersonicActuatorFault-v0:
   n_envs: 16
   normalize: true
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: actuator
         episode_s: 60.0
   residual:
@@ -53,7 +53,7 @@ FlexibleHypersonicSensorFault-v0:
   n_envs: 16
   normalize: true
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: sensor
         episode_s: 100.0
   residual:
@@ -76,7 +76,7 @@ FlexibleHypersonicActuatorFault-v0:
   n_envs: 16
   normalize: true
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: actuator
         episode_s: 100.0
   residual:

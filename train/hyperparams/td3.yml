@@ -1,4 +1,4 @@
-# rl-zoo hyper-parameters, keyed by env id. Used by `python -m train.sb3` and by
+# rl-zoo hyper-parameters, keyed by env id. Used by `python -m train.agents.sb3` and by
 # `python -m rl_zoo3.train --algo td3 --env <id> --gym-packages hv_envs -conf train/hyperparams/td3.yml
 #  --env-kwargs observation:"'full'" include_last_action:True reference_rate:True output_rates:True`
 # (see env_kwargs.yml). 8 batched envs per step and one gradient step per 4 env steps keep the
@@ -10,7 +10,7 @@ HypersonicSensorFault-v0:
   n_envs: 8
   normalize: "{'norm_obs': True, 'norm_reward': False}"
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: sensor
         episode_s: 60.0
   learning_rate: 3.0e-4
@@ -30,7 +30,7 @@ HypersonicActuatorFault-v0:
   n_envs: 8
   normalize: "{'norm_obs': True, 'norm_reward': False}"
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: actuator
         episode_s: 60.0
   learning_rate: 3.0e-4
@@ -50,7 +50,7 @@ FlexibleHypersonicSensorFault-v0:
   n_envs: 8
   normalize: "{'norm_obs': True, 'norm_reward': False}"
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: sensor
         episode_s: 100.0
   learning_rate: 3.0e-4
@@ -70,7 +70,7 @@ FlexibleHypersonicActuatorFault-v0:
   n_envs: 8
   normalize: "{'norm_obs': True, 'norm_reward': False}"
   env_wrapper:
-    - train.training_env.TrainingDistribution:
+    - train.agents.training_env.TrainingDistribution:
         target: actuator
         episode_s: 100.0
   learning_rate: 3.0e-4

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import hv_envs  # noqa: F401
-from train import leaderboard
-from train.evaluate import Job, evaluate, run_job
-from train.policies import build_policy, policy_spec
+from train.eval.runner import Job, evaluate, run_job
+from train.leaderboard import main as leaderboard
+from train.leaderboard.registry import build_policy, policy_spec
 
 STABLE_KEYS = ("wall_s", "git_revision")
 
@@ -80,7 +80,7 @@ def user_factory(env):
 
 
 def test_user_policy_by_module_path():
-    name = "tests.train.test_evaluate:user_factory"
+    name = "tests.train.eval.test_runner:user_factory"
     assert build_policy(name, gym.make("HypersonicSensorFault-v0")).predict(None)[0].shape == (2,)
     record = run_job(Job(name, "HypersonicSensorFault-v0", "nominal", 0, {"episode_s": 5.0}))
     assert record["policy"] == name

@@ -8,10 +8,10 @@ import pytest
 
 import hv_envs  # noqa: F401
 from baselines.lqr import LQRIntegralPolicy
-from train.ars import ARSArgs, LinearResidual, _fly, load_policy, train
-from train.policies import build_policy, policy_content_hash, policy_spec
-from train.residual import ResidualAgent, ResidualLaw
-from train.training_env import TrainingSampler
+from train.agents.ars import ARSArgs, LinearResidual, _fly, load_policy, train
+from train.agents.residual import ResidualAgent, ResidualLaw
+from train.agents.training_env import TrainingSampler
+from train.leaderboard.registry import build_policy, policy_content_hash, policy_spec
 
 ID = "HypersonicActuatorFault-v0"
 KWARGS = {"observation": "full", "include_last_action": True, "reference_rate": True, "output_rates": True}
@@ -82,7 +82,7 @@ def test_bad_arguments_raise(kwargs, match):
 
 @pytest.mark.parametrize("innovations", [False, True])
 def test_a_pure_policy_holds_trim_at_zero_and_saves_its_law(tmp_path, innovations):
-    from train.residual import DirectLaw
+    from train.agents.residual import DirectLaw
 
     out = train(_small(tmp_path, base="none", innovations=innovations))
     config = json.loads((out / "config.json").read_text())

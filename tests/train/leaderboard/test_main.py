@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from hv_envs.faults import SCENARIOS
-from train import evaluate, leaderboard
-from train.evaluate import Job
-from train.policies import BUILTIN, TRACKS, PolicySpec, policy_content_hash, policy_spec, zoo_specs
+from train.eval import runner as evaluate
+from train.eval.runner import Job
+from train.leaderboard import main as leaderboard
+from train.leaderboard.registry import BUILTIN, TRACKS, PolicySpec, policy_content_hash, policy_spec, zoo_specs
 
 
 def test_every_policy_is_in_exactly_one_track_read_from_what_it_observes():
@@ -142,7 +143,7 @@ def test_rerun_after_a_policy_change_reflies_that_policy_only(tmp_path, monkeypa
 
 
 def test_summary_does_not_depend_on_the_order_records_were_stored():
-    from train.leaderboard import summarize
+    from train.leaderboard.main import summarize
 
     rng = np.random.default_rng(0)
     records = [

@@ -4,8 +4,8 @@ import json
 
 import pytest
 
-from train.evaluate import Job, evaluate
-from train.policies import ZOO_DIR
+from train.eval.runner import Job, evaluate
+from train.leaderboard.registry import ZOO_DIR
 
 ZOO_AGENTS = sorted(p.name for p in ZOO_DIR.iterdir() if (p / "card.json").is_file())
 

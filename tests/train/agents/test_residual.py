@@ -8,10 +8,10 @@ import pytest
 
 import hv_envs  # noqa: F401
 from baselines.lqr import LQRIntegralPolicy
-from train.policies import ZooAgent
-from train.residual import ResidualAgent, ResidualLaw
-from train.sb3 import HYPERPARAMS_DIR, TrainArgs, train
-from train.validation import VALIDATION_SETS, validation_score
+from train.agents.residual import ResidualAgent, ResidualLaw
+from train.agents.sb3 import HYPERPARAMS_DIR, TrainArgs, train
+from train.agents.validation import VALIDATION_SETS, validation_score
+from train.leaderboard.registry import ZooAgent
 
 ID = "HypersonicActuatorFault-v0"
 KWARGS = {"observation": "full", "include_last_action": True, "reference_rate": True, "output_rates": True}
@@ -68,7 +68,7 @@ def test_validation_score_of_lqr_integral_is_finite_and_covers_the_set():
 
 
 def _tiny(monkeypatch, **extra):
-    import train.sb3 as sb3_module
+    import train.agents.sb3 as sb3_module
 
     original = sb3_module.load_hyperparams
 
@@ -150,7 +150,7 @@ def test_the_innovation_is_the_gain_offset_of_the_altitude_and_a_zero_residual_i
 
 def test_a_direct_law_with_innovations_observes_what_lqr_dead_reckoning_integrates_and_passes_the_action():
     from baselines.dead_reckoning import DeadReckoningLQR
-    from train.residual import DirectLaw
+    from train.agents.residual import DirectLaw
 
     env_id = "HypersonicSensorFault-v0"
     env = gym.make(env_id, **KWARGS)  # default: h, V gains 0.5
@@ -191,7 +191,7 @@ def test_the_innovation_steps_sum_to_the_innovation_and_leave_the_action_alone()
 
 
 def test_a_validation_log_refuses_rows_of_other_columns(tmp_path):
-    from train.validation import append_row
+    from train.agents.validation import append_row
 
     append_row(tmp_path / "v.csv", {"timesteps": 0, "score": 1.0})
     append_row(tmp_path / "v.csv", {"timesteps": 1, "score": 0.5})

@@ -51,7 +51,7 @@ class ResidualLaw:
         Append the innovation's change over the last step, per second (measured minus predicted
         rate of ``[h, V]``, scaled units per s), before the innovations: the analytic
         redundancies' residual, whose sum over the episode is the innovation — left to an agent
-        with memory (:mod:`train.distill`).
+        with memory (:mod:`train.agents.distill`).
     """
 
     def __init__(

@@ -1,8 +1,8 @@
 """The training campaign behind the zoo's second generation: every run, resumable, N at a time.
 
-    python -m train.campaign [--workers 2] [--only PATTERN] [--list]
+    python -m train.agents.campaign [--workers 2] [--only PATTERN] [--list]
 
-Each job is one ``python -m train.sb3``, ``train.ars`` or ``train.distill`` run into
+Each job is one ``python -m train.agents.sb3``, ``train.agents.ars`` or ``train.agents.distill`` run into
 ``runs/campaign/<name>`` (checkpoints, validation-set selection in ``best/``, logs). A job whose
 ``config.json`` already records its step count (or iterations) is skipped; an interrupted SB3 or
 ARS run resumes from its latest checkpoint, a distillation starts over. Jobs run in the
@@ -22,6 +22,8 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from train import HYPERPARAMS_DIR
 
 __all__ = ["ABLATION", "JOBS", "SHORT", "Job", "run"]
 
@@ -54,12 +56,13 @@ class Job:
 
     def command(self, root: Path) -> list[str]:
         if self.algo == "ars":  # timesteps counts ARS iterations
-            cmd = [sys.executable, "-m", "train.ars", "--env", self.env, "--seed", str(self.seed)]
+            cmd = [sys.executable, "-m", "train.agents.ars", "--env", self.env, "--seed", str(self.seed)]
             return cmd + ["--iterations", str(self.timesteps), "--out", str(root / self.name), "--resume", *self.extra]
         if self.algo == "distill":  # timesteps counts DAgger iterations
-            cmd = [sys.executable, "-m", "train.distill", "--env", self.env, "--seed", str(self.seed)]
+            cmd = [sys.executable, "-m", "train.agents.distill", "--env", self.env, "--seed", str(self.seed)]
             return cmd + ["--iterations", str(self.timesteps), "--out", str(root / self.name), *self.extra]
-        cmd = [sys.executable, "-m", "train.sb3", "--algo", self.algo, "--env", self.env, "--seed", str(self.seed)]
+        cmd = [sys.executable, "-m", "train.agents.sb3", "--algo", self.algo, "--env", self.env]
+        cmd += ["--seed", str(self.seed)]
         cmd += ["--timesteps", str(self.timesteps), "--out", str(root / self.name), "--resume"]
         cmd += ["--eval-freq", str(self.eval_freq), "--no-progress-bar"]
         if self.residual:
@@ -125,7 +128,7 @@ def _dead_reckoning_jobs() -> list[Job]:
     ]
 
 
-#: DAgger iterations of the recurrent residual (train.distill; each flies one training episode per row).
+#: DAgger iterations of the recurrent residual (train.agents.distill; each flies one training episode per row).
 DISTILL_ITERATIONS = 12
 
 
@@ -228,7 +231,7 @@ def _other_jobs() -> list[Job]:
     # the residual PPO recipes tried before ARS (each started at lqr_integral and drifted away)
     jobs.append(Job("ppo_residual_rigid_sensor_s0", "ppo", "HypersonicSensorFault-v0", 0, 500_000, residual=True))
     for variant in ("gentle", "linear"):
-        config = str(Path(__file__).resolve().parent / "hyperparams" / f"residual_ppo_{variant}.yml")
+        config = str(HYPERPARAMS_DIR / f"residual_ppo_{variant}.yml")
         jobs += [
             Job(f"ablation_residual_{variant}_{SHORT[e]}_s0", "ppo", e, 0, 500_000, residual=True, config=config)
             for e in ("HypersonicSensorFault-v0", "HypersonicActuatorFault-v0")
@@ -306,7 +309,7 @@ def run(jobs: list[Job], workers: int, root: Path = ROOT) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point."""
-    parser = argparse.ArgumentParser(prog="python -m train.campaign", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m train.agents.campaign", description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=2, help="runs at a time (default: %(default)s)")
     parser.add_argument("--only", default="*", help="run only jobs whose name matches this glob (default: all)")
     parser.add_argument("--list", action="store_true", help="list the jobs and whether each is done")

@@ -6,7 +6,7 @@ import gymnasium as gym
 import pytest
 
 from hv_envs.faults import SCENARIOS
-from train.calibrate import TIER_RATIO, calibrate, held_out_scenarios
+from train.papers.calibrate import TIER_RATIO, calibrate, held_out_scenarios
 
 TIERS = ("easy", "medium", "hard")
 

@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from train.campaign import JOBS, SEEDS, SHORT
-from train.seeds import iqm, iqm_ci, shipped_run
+from train.agents.campaign import JOBS, SEEDS, SHORT
+from train.leaderboard.seeds import iqm, iqm_ci, shipped_run
 
 
 def test_iqm_trims_a_quarter_each_side_and_its_ci_brackets_it():
@@ -33,13 +33,13 @@ def test_the_shipped_seed_is_the_lowest_validation_score(tmp_path):
 def test_saved_test_records_are_reused_only_for_the_same_selected_policies(tmp_path, monkeypatch):
     import hashlib
 
-    import train.policies
-    import train.seeds as seeds
+    import train.leaderboard.registry
+    import train.leaderboard.seeds as seeds
 
     flown = []
     monkeypatch.setattr(seeds, "evaluate_runs", lambda runs, workers: flown.append(1) or {"flight": len(flown)})
     monkeypatch.setattr(
-        train.policies, "policy_content_hash", lambda p: hashlib.sha256(Path(p).read_bytes()).hexdigest()
+        train.leaderboard.registry, "policy_content_hash", lambda p: hashlib.sha256(Path(p).read_bytes()).hexdigest()
     )
     run = tmp_path / "s0"
     (run / "best").mkdir(parents=True)
@@ -93,7 +93,7 @@ def _records(scale):
 
 
 def test_report_compares_every_seed_and_their_iqm_with_lqr_integral_on_the_same_jobs(tmp_path):
-    from train.seeds import report
+    from train.leaderboard.seeds import report
 
     runs = [_fake_run(tmp_path, s, v) for s, v in ((0, 0.5), (1, 0.2), (2, 0.9))]
     records = {str(r): _records(k) for r, k in zip(runs, (1.0, 2.0, 4.0), strict=True)}
@@ -108,7 +108,7 @@ def test_report_compares_every_seed_and_their_iqm_with_lqr_integral_on_the_same_
 
 def test_validation_sets_hold_validation_scenarios_only():
     from hv_envs.faults import SCENARIOS
-    from train.validation import VALIDATION_SEEDS, VALIDATION_SETS
+    from train.agents.validation import VALIDATION_SEEDS, VALIDATION_SETS
 
     for names in VALIDATION_SETS.values():
         assert names and all(SCENARIOS[n].family == "validation" for n in names)
@@ -118,7 +118,7 @@ def test_validation_sets_hold_validation_scenarios_only():
 def test_campaign_runs_get_one_numba_and_one_openmp_thread_unless_the_user_set_them(tmp_path, monkeypatch):
     import subprocess
 
-    from train import campaign
+    from train.agents import campaign
 
     seen = []
     monkeypatch.setattr(subprocess, "call", lambda cmd, stdout, stderr, env: seen.append(env) or 0)

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import hv_envs  # noqa: F401
-from train.policies import ZooAgent
-from train.sb3 import TrainArgs, load_hyperparams, train
+from train.agents.sb3 import TrainArgs, load_hyperparams, train
+from train.leaderboard.registry import ZooAgent
 
 
 def small(tmp_path, algo, **kw):
@@ -27,7 +27,7 @@ def small(tmp_path, algo, **kw):
 
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
 def test_smoke_training_save_load_predict(tmp_path, algo, monkeypatch):
-    import train.sb3 as sb3_module
+    import train.agents.sb3 as sb3_module
 
     original = sb3_module.load_hyperparams
 
@@ -51,7 +51,7 @@ def test_smoke_training_save_load_predict(tmp_path, algo, monkeypatch):
 
 
 def test_same_seed_same_actions(tmp_path, monkeypatch):
-    import train.sb3 as sb3_module
+    import train.agents.sb3 as sb3_module
 
     original = sb3_module.load_hyperparams
 
@@ -76,7 +76,7 @@ def test_same_seed_same_actions(tmp_path, monkeypatch):
 def test_interrupt_then_resume_continues_the_step_count(tmp_path, monkeypatch):
     from stable_baselines3 import PPO
 
-    import train.sb3 as sb3_module
+    import train.agents.sb3 as sb3_module
 
     original = sb3_module.load_hyperparams
     monkeypatch.setattr(
@@ -112,7 +112,7 @@ def test_interrupt_then_resume_continues_the_step_count(tmp_path, monkeypatch):
     train(args)
     resumed = json.loads((out / "config.json").read_text())["num_timesteps"]
     assert resumed >= 512
-    from train.zoo import _progress_rows
+    from train.leaderboard.zoo import _progress_rows
 
     (earlier,) = (out / "logs").glob("progress_until_*.csv")  # the first segment's log is kept
     steps = [float(r["time/total_timesteps"]) for r in _progress_rows(out)]
@@ -132,8 +132,8 @@ def test_hyperparams_cover_every_id():
 
 
 def test_training_on_the_default_distribution_uses_the_batched_env(tmp_path, monkeypatch):
-    import train.sb3 as sb3_module
-    from train.vec_env import HypersonicSB3VecEnv
+    import train.agents.sb3 as sb3_module
+    from train.agents.vec_env import HypersonicSB3VecEnv
 
     original = sb3_module.load_hyperparams
     monkeypatch.setattr(
@@ -159,9 +159,9 @@ def test_training_on_the_default_distribution_uses_the_batched_env(tmp_path, mon
 
 
 def test_training_distribution_runs_batched_with_the_same_sampler():
-    from train.sb3 import make_vec_env
-    from train.training_env import TrainingDistribution, TrainingSampler
-    from train.vec_env import HypersonicSB3VecEnv
+    from train.agents.sb3 import make_vec_env
+    from train.agents.training_env import TrainingDistribution, TrainingSampler
+    from train.agents.vec_env import HypersonicSB3VecEnv
 
     wrappers = [(TrainingDistribution, {"target": "actuator", "episode_s": 1.0})]
     batched = make_vec_env("HypersonicActuatorFault-v0", 4, 0, {}, wrappers)

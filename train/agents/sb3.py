@@ -1,17 +1,17 @@
 """Train a stable-baselines3 agent on a hv_envs id.
 
-    python -m train.sb3 --algo {ppo,sac,td3,recurrent_ppo} --env <id> [--timesteps N] [--seed S] [--residual]
+    python -m train.agents.sb3 --algo {ppo,sac,td3,recurrent_ppo} --env <id> [--timesteps N] [--seed S] [--residual]
                         [--env-kwargs '{"observation": "full"}'] [--config FILE] [--out DIR] [--resume]
 
 Hyper-parameters come from ``train/hyperparams/<algo>.yml`` (``residual_<algo>.yml`` with
 ``--residual``; rl-zoo format, keyed by env id) unless ``--config`` names another file. Training
 envs are the batched vector env (``n_envs`` vehicles, vehicle ``i`` seeded ``seed + i``) drawing
-the :class:`~train.training_env.TrainingDistribution` per vehicle (faults over the design bounds,
+the :class:`~train.agents.training_env.TrainingDistribution` per vehicle (faults over the design bounds,
 randomized commands); observations (and, for PPO, rewards) are normalized by ``VecNormalize``,
 whose statistics are saved with the model. ``--residual`` puts the agent on top of
-``lqr_integral`` (:mod:`train.residual`). The run directory holds TensorBoard and CSV logs,
+``lqr_integral`` (:mod:`train.agents.residual`). The run directory holds TensorBoard and CSV logs,
 periodic checkpoints, ``validation.csv`` and ``best/`` (the lowest validation score,
-:mod:`train.validation`), the final ``model.zip``, ``obs_normalization.json``,
+:mod:`train.agents.validation`), the final ``model.zip``, ``obs_normalization.json``,
 ``vecnormalize.pkl`` and ``config.json`` (the resolved arguments, hyper-parameters, package
 version, git revision, wall time and env-steps/s). Ctrl-C or SIGTERM saves the model;
 ``--resume`` continues from the latest checkpoint with the step count preserved.
@@ -33,11 +33,11 @@ import numpy as np
 import yaml
 
 import hv_envs
-from train.evaluate import git_revision
+from train import HYPERPARAMS_DIR
+from train.eval.runner import git_revision
 
 __all__ = ["TrainArgs", "main", "make_vec_env", "parse_hyperparameter", "train", "write_obs_normalization"]
 
-HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ALGOS = ("ppo", "sac", "td3", "recurrent_ppo")
 VEC_ENVS = ("batched", "dummy")
 
@@ -63,7 +63,7 @@ class TrainArgs:
     resume: bool = False
     """Continue from the latest checkpoint in the run directory."""
     eval_freq: int = 50_000
-    """Score on the validation set (train.validation) every this many steps and keep the best (0: never)."""
+    """Score on the validation set (train.agents.validation) every this many steps and keep the best (0: never)."""
     checkpoint_freq: int = 20_000
     """Checkpoint every this many steps."""
     progress_bar: bool = True
@@ -71,7 +71,7 @@ class TrainArgs:
     vec_env: str = "batched"
     """Training envs: "batched" (the vector env) or "dummy" (a DummyVecEnv of single envs)."""
     residual: bool = False
-    """Train a residual agent on top of lqr_integral (train.residual; bounds from the file's ``residual`` key)."""
+    """Train a residual agent on top of lqr_integral (train.agents.residual; bounds: the file's ``residual`` key)."""
 
 
 def load_hyperparams(args: TrainArgs) -> dict[str, Any]:
@@ -180,8 +180,8 @@ def make_vec_env(
     """``n_envs`` training envs, env ``i`` seeded ``seed + i``.
 
     Batched (default): the vector env through the SB3 adapter
-    (:func:`train.vec_env.make_sb3_vec_env`), with rl-zoo's
-    :class:`~train.training_env.TrainingDistribution` wrapper turned into the vector env's
+    (:func:`train.agents.vec_env.make_sb3_vec_env`), with rl-zoo's
+    :class:`~train.agents.training_env.TrainingDistribution` wrapper turned into the vector env's
     ``episode_sampler`` (the same rule, drawn per vehicle). Any other wrapper, or
     ``batched=False``: a ``DummyVecEnv`` of ``gym.make(env_id, **env_kwargs)``, then
     ``Monitor``, then the wrappers (as rl-zoo orders them).
@@ -189,11 +189,11 @@ def make_vec_env(
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from train.training_env import TrainingDistribution, TrainingSampler
+    from train.agents.training_env import TrainingDistribution, TrainingSampler
 
     others = [(cls, kwargs) for cls, kwargs in wrappers if cls is not TrainingDistribution]
     if batched and not others:
-        from train.vec_env import make_sb3_vec_env
+        from train.agents.vec_env import make_sb3_vec_env
 
         samplers = [TrainingSampler(**kwargs) for cls, kwargs in wrappers if cls is TrainingDistribution]
         kwargs = {**env_kwargs, "episode_sampler": samplers[-1]} if samplers else env_kwargs
@@ -217,7 +217,7 @@ def make_vec_env(
 
 
 def write_obs_normalization(vec_normalize: Any, path: Path) -> None:
-    """Save a ``VecNormalize``'s observation statistics as JSON (what :class:`~train.policies.ZooAgent` reads)."""
+    """Save a ``VecNormalize``'s observation statistics as JSON (what the zoo's agent loader reads)."""
     rms = vec_normalize.obs_rms
     data = {"mean": rms.mean.tolist(), "var": rms.var.tolist(), "epsilon": vec_normalize.epsilon}
     path.write_text(json.dumps({**data, "clip_obs": vec_normalize.clip_obs}))
@@ -248,13 +248,13 @@ def _save_run(model: Any, directory: Path) -> None:
 
 
 def make_batched_act(model: Any, env_id: str, env_kwargs: dict[str, Any], residual: dict[str, float] | None) -> Any:
-    """The trained policy as a batched ``act(obs, starts)`` on the env's observation (train.validation)."""
+    """The trained policy as a batched ``act(obs, starts)`` on the env's observation (train.agents.validation)."""
     from stable_baselines3.common.vec_env import VecNormalize
 
     venv = model.get_env()
     normalize = venv.normalize_obs if isinstance(venv, VecNormalize) else (lambda o: o)
     if residual is not None:
-        from train.residual import ResidualAgent, ResidualLaw
+        from train.agents.residual import ResidualAgent, ResidualLaw
 
         agent = ResidualAgent(model, ResidualLaw(gym.make(env_id, **env_kwargs), **residual), normalize)
         return lambda obs, starts: agent.predict(obs, episode_start=starts)[0]
@@ -277,7 +277,7 @@ def train(args: TrainArgs) -> Path:
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from train.validation import ValidationCallback
+    from train.agents.validation import ValidationCallback
 
     if args.algo not in ALGOS:
         raise ValueError(f"algo={args.algo!r} is not allowed; allowed: {ALGOS}")
@@ -312,7 +312,7 @@ def train(args: TrainArgs) -> Path:
         raise ValueError(f"vec_env={args.vec_env!r} is not allowed; allowed: {VEC_ENVS}")
     venv = make_vec_env(args.env, n_envs, args.seed, env_kwargs, wrappers, batched=args.vec_env == "batched")
     if residual is not None:
-        from train.residual import ResidualLaw, ResidualVecEnv
+        from train.agents.residual import ResidualLaw, ResidualVecEnv
 
         venv = ResidualVecEnv(venv, ResidualLaw(gym.make(args.env, **env_kwargs), **residual))
     normalize_kwargs = normalize if isinstance(normalize, dict) else ({} if normalize else None)
@@ -330,7 +330,7 @@ def train(args: TrainArgs) -> Path:
             venv = VecNormalize(venv, gamma=algo_kwargs.get("gamma", 0.99), **normalize_kwargs)
         model = cls(policy, venv, seed=args.seed, device="cpu", verbose=0, **algo_kwargs)
         if residual is not None:
-            from train.residual import zero_last_layer
+            from train.agents.residual import zero_last_layer
 
             zero_last_layer(model)  # the agent starts as exactly lqr_integral
     formats = ["csv"]
@@ -358,7 +358,7 @@ def train(args: TrainArgs) -> Path:
         )
     ]
     if warmup:
-        from train.residual import CriticWarmup
+        from train.agents.residual import CriticWarmup
 
         callbacks.append(CriticWarmup(warmup))
     if args.eval_freq:
@@ -431,10 +431,10 @@ def _json_object(text: str) -> dict[str, Any]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The command line of ``python -m train.sb3`` (every flag documented)."""
+    """The command line of ``python -m train.agents.sb3`` (every flag documented)."""
     defaults = TrainArgs()
     parser = argparse.ArgumentParser(
-        prog="python -m train.sb3",
+        prog="python -m train.agents.sb3",
         description=__doc__.splitlines()[0],
     )
     parser.add_argument("--algo", default=defaults.algo, choices=ALGOS, help="algorithm (default: %(default)s)")
@@ -493,7 +493,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--residual",
         action="store_true",
-        help="train a residual agent on top of lqr_integral (train.residual; needs observation='full')",
+        help="train a residual agent on top of lqr_integral (train.agents.residual; needs observation='full')",
     )
     return parser
 

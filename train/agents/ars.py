@@ -1,12 +1,12 @@
 """Augmented Random Search for a linear residual on ``lqr_integral``, every candidate a row of one batch.
 
-    python -m train.ars --env HypersonicActuatorFault-v0 [--iterations 150] [--seed 0] [--out DIR] [--resume]
+    python -m train.agents.ars --env HypersonicActuatorFault-v0 [--iterations 150] [--seed 0] [--out DIR] [--resume]
 
 ARS (Mania, Guy and Recht 2018, "Simple random search provides a competitive approach to
 reinforcement learning", V1-t) perturbs the weights ``M`` of a linear policy along ``K`` random
 directions, flies ``M + sigma d_k`` and ``M - sigma d_k``, and steps along the differences of the
 returns of the best ``b`` directions, scaled by their standard deviation. Here the policy is the
-residual of :class:`train.residual.ResidualLaw` (``a = clip(M [z; 1], -1, 1)`` with ``z`` the
+residual of :class:`train.agents.residual.ResidualLaw` (``a = clip(M [z; 1], -1, 1)`` with ``z`` the
 agent's observation normalized by statistics of the base law's own flights, fixed at the first
 iteration), so ``M = 0`` is exactly ``lqr_integral`` and every candidate stays near a stabilizing
 law. Two choices make it cheap and its gradient sharp on this benchmark:
@@ -14,10 +14,10 @@ law. Two choices make it cheap and its gradient sharp on this benchmark:
 * every candidate of an iteration is a row of one :class:`~hv_envs.envs.vector.HypersonicVectorEnv`
   (``2 K E`` rows, ``E`` episodes per direction), stepped together;
 * the ``+`` and ``-`` rows of a direction fly the same training episode (same seed: the same fault
-  set, fault draws and command from :class:`train.training_env.TrainingSampler`): common random
+  set, fault draws and command from :class:`train.agents.training_env.TrainingSampler`): common random
   numbers, so a return difference measures the direction, not the draw.
 
-Checkpoints are chosen on the validation set (:mod:`train.validation`), like every agent of the
+Checkpoints are chosen on the validation set (:mod:`train.agents.validation`), like every agent of the
 campaign; the run directory holds ``policy.npz`` (last), ``best/policy.npz`` (lowest validation
 score), ``validation.csv``, ``progress.csv`` and ``config.json``.
 """
@@ -35,10 +35,10 @@ import gymnasium as gym
 import numpy as np
 
 import hv_envs
-from train.evaluate import git_revision
-from train.residual import DirectLaw, ResidualAgent, ResidualLaw
-from train.training_env import TrainingSampler
-from train.validation import ValidationLog, append_row, first_episodes, target_of, validation_score
+from train.agents.residual import DirectLaw, ResidualAgent, ResidualLaw
+from train.agents.training_env import TrainingSampler
+from train.agents.validation import ValidationLog, append_row, first_episodes, target_of, validation_score
+from train.eval.runner import git_revision
 
 __all__ = [
     "ARSArgs",
@@ -83,8 +83,8 @@ class ARSArgs:
     """The law the linear policy acts on: a residual on ``"lqr_integral"`` or ``"lqr_dead_reckoning"``
     (:class:`baselines.dead_reckoning.DeadReckoningLQR`), or ``"none"`` (pure RL, ``M = 0`` holds trim)."""
     innovations: bool = False
-    """Observe :meth:`train.residual.ResidualLaw.innovation` (measured minus predicted h, V change); a pure
-    policy (``base="none"``) also the dead-reckoned error integral (:class:`train.residual.DirectLaw`)."""
+    """Observe :meth:`train.agents.residual.ResidualLaw.innovation` (measured minus predicted h, V change); a pure
+    policy (``base="none"``) also the dead-reckoned error integral (:class:`train.agents.residual.DirectLaw`)."""
     episode_s: float | None = None
     """Training episode length, s (``None``: 60 s rigid, 100 s flexible, the campaign's recipe)."""
     seed: int = 0
@@ -125,7 +125,7 @@ class LinearResidual:
 
 
 def _env_kwargs(env_id: str) -> dict[str, Any]:
-    from train.sb3 import default_env_kwargs
+    from train.agents.sb3 import default_env_kwargs
 
     return default_env_kwargs(env_id)
 
@@ -293,7 +293,7 @@ def _law_description(args: ARSArgs) -> dict[str, Any]:
 
 
 class _Validator:
-    """The campaign's validation rule (:class:`~train.validation.ValidationLog`) for an ARS policy."""
+    """The campaign's validation rule (:class:`~train.agents.validation.ValidationLog`) for an ARS policy."""
 
     def __init__(self, env_id: str, env_kwargs: dict[str, Any], out: Path, bounds: dict) -> None:
         self.env_id, self.env_kwargs, self.bounds = env_id, env_kwargs, bounds
@@ -311,7 +311,7 @@ class _Validator:
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point."""
     defaults = ARSArgs()
-    parser = argparse.ArgumentParser(prog="python -m train.ars", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m train.agents.ars", description=__doc__.splitlines()[0])
     parser.add_argument("--env", default=defaults.env, choices=sorted(hv_envs.ENV_IDS), metavar="ID")
     for name in ("iterations", "directions", "top", "episodes", "seed", "validate_every"):
         parser.add_argument(f"--{name.replace('_', '-')}", type=int, default=getattr(defaults, name))

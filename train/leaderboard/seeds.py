@@ -1,12 +1,12 @@
 """Several training seeds of one recipe: choose the shipped one on validation, report all on the test.
 
-    python -m train.seeds ship runs/campaign/ppo_rigid_sensor_s{0,1,2} --name ppo_rigid_sensor
-    python -m train.seeds report runs/campaign/ppo_rigid_sensor_s{0,1,2} [--json out.json]
-    python -m train.seeds ablation runs/campaign/ablation_* [--out reports/rl_ablation.md]
+    python -m train.leaderboard.seeds ship runs/campaign/ppo_rigid_sensor_s{0,1,2} --name ppo_rigid_sensor
+    python -m train.leaderboard.seeds report runs/campaign/ppo_rigid_sensor_s{0,1,2} [--json out.json]
+    python -m train.leaderboard.seeds ablation runs/campaign/ablation_* [--out reports/rl_ablation.md]
 
 Rules (written into every card):
 
-* each seed's checkpoint is its lowest validation score (:mod:`train.validation`, scenarios the
+* each seed's checkpoint is its lowest validation score (:mod:`train.agents.validation`, scenarios the
   leaderboard never flies);
 * the shipped seed is the one whose selected checkpoint has the lowest validation score;
 * every seed's selected checkpoint is then flown on the leaderboard's default suite for its
@@ -89,8 +89,8 @@ def evaluate_runs(
 
     ``scenarios``: only these scenarios of the suite (the ablation table flies nominal and the design one).
     """
-    from train.evaluate import Job, evaluate
-    from train.leaderboard import SUITES, build_jobs
+    from train.eval.runner import Job, evaluate
+    from train.leaderboard.main import SUITES, build_jobs
 
     out: dict[str, list[dict[str, Any]]] = {}
     first = None
@@ -198,7 +198,7 @@ def _saved_or_evaluated(runs: list[Path], saved: Path, workers: int) -> dict[str
     Keyed by each run's selected policy's content (weights and the code it runs), so a retrained
     run of the same name is flown again.
     """
-    from train.policies import policy_content_hash
+    from train.leaderboard.registry import policy_content_hash
 
     policies = {str(run): policy_content_hash(selected_policy(run)) for run in runs}
     data = json.loads(saved.read_text()) if saved.is_file() else {}
@@ -211,7 +211,7 @@ def _saved_or_evaluated(runs: list[Path], saved: Path, workers: int) -> dict[str
 
 def ship(runs: list[Path], name: str, workers: int = 1) -> Path:
     """Copy the shipped seed's selected checkpoint into ``train/zoo/<name>``; write its card and curves."""
-    from train.policies import ZOO_DIR
+    from train.leaderboard.registry import ZOO_DIR
 
     shipped = shipped_run(runs)
     config = json.loads((shipped / "config.json").read_text())
@@ -231,7 +231,7 @@ def ship(runs: list[Path], name: str, workers: int = 1) -> Path:
     residual = config.get("residual")
     base = (config.get("law") or {}).get("base", "lqr_integral")
     kind = f"residual {algo.upper()} on {base}" if residual else algo.upper()
-    from train.ars import OBSERVER_FEATURES, observes_dead_reckoning
+    from train.agents.ars import OBSERVER_FEATURES, observes_dead_reckoning
 
     kind += f" {OBSERVER_FEATURES}" if observes_dead_reckoning(config) else ""
     training = config.get("method") or "reward 'tracking'"
@@ -265,14 +265,14 @@ def ship(runs: list[Path], name: str, workers: int = 1) -> Path:
 
 
 _ALGO_SOURCE = {
-    "ars": "Augmented Random Search, linear policy (train.ars; Mania, Guy and Recht 2018)",
+    "ars": "Augmented Random Search, linear policy (train.agents.ars; Mania, Guy and Recht 2018)",
     "recurrent_ppo": "RecurrentPPO (sb3-contrib)",
 }
 
 
 def rewrite_card(name: str) -> Path:
     """Rewrite a shipped agent's ``README.md`` from its ``card.json`` (no flight)."""
-    from train.policies import ZOO_DIR
+    from train.leaderboard.registry import ZOO_DIR
 
     card = json.loads((ZOO_DIR / name / "card.json").read_text())
     runs = [Path(r) for r in card["summary"]["seeds"]]
@@ -282,7 +282,7 @@ def rewrite_card(name: str) -> Path:
 
 _OBSERVER = (
     "; its observation adds an observer's outputs, the dead-reckoned error integral and the h, V innovations"
-    " (train.residual.DirectLaw), no control law"
+    " (train.agents.residual.DirectLaw), no control law"
 )
 
 
@@ -291,7 +291,7 @@ def _pure_ars(card: dict[str, Any]) -> bool:
 
 
 def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
-    from train.ars import observes_dead_reckoning
+    from train.agents.ars import observes_dead_reckoning
 
     s = card["summary"]
     lqr = s["lqr_integral"]
@@ -305,7 +305,7 @@ def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
         + (", no base law (M = 0 holds trim; the env's own observation scaling)" if _pure_ars(card) else "")
         + (_OBSERVER if observes_dead_reckoning(card) else ""),
         f"- env kwargs: `{json.dumps(card['env_kwargs'])}`",
-        f"- training: `python -m train.campaign` ({len(runs)} seeds); shipped seed {card['seed']}: "
+        f"- training: `python -m train.agents.campaign` ({len(runs)} seeds); shipped seed {card['seed']}: "
         f"{card['run_timesteps']} steps in {(card['wall_time_s'] or 0) / 60:.1f} min "
         f"({(card['env_steps_per_s'] or 0):.0f} env-steps/s, 2 cores shared with the campaign's other runs)",
         f"- checkpoint rule: {card['selection']}; the validation scenarios ({', '.join(sorted(k.split('/')[1] for k in s['validation'][s['shipped']] if k.startswith('score/')))}) are not flown by the leaderboard",  # noqa: E501
@@ -358,7 +358,7 @@ def _cell(config: dict[str, Any]) -> tuple[str, str, str]:
     else:
         detail = str(config.get("hyperparams", {}).get("policy_kwargs", ""))
     reward = kw.get("reward", "tracking")
-    if config.get("method"):  # trained without the reward (train.distill)
+    if config.get("method"):  # trained without the reward (train.agents.distill)
         detail, reward = f"{config['method']}, law {config['residual']}, {detail}", "– (imitation)"
     return reward, f"full, last input, {rates}{action}", f"{algo}: {detail}"
 
@@ -398,7 +398,7 @@ def ablation_table(runs: list[Path], workers: int = 1) -> str:
 
 def zoo_summary() -> str:
     """Markdown: every zoo agent's shipped seed and IQM against ``lqr_integral``, per id (from the cards)."""
-    from train.policies import ZOO_DIR
+    from train.leaderboard.registry import ZOO_DIR
 
     lines = [
         "| id | agent | nominal (lqr) | design scenario (lqr) | held-out (lqr) | held-out covered by training (lqr) | "
@@ -425,7 +425,7 @@ def zoo_summary() -> str:
 
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point."""
-    parser = argparse.ArgumentParser(prog="python -m train.seeds", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m train.leaderboard.seeds", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     s = sub.add_parser("ship", help="ship the validation-chosen seed into train/zoo/<name> with its card")
     s.add_argument("runs", nargs="+", type=Path)

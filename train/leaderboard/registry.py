@@ -6,7 +6,7 @@ A policy is named by one string:
 * ``"zoo/<dir>"`` for a trained agent in ``train/zoo/<dir>/`` (model.zip + card.json),
 * ``"module:callable"`` for a user factory ``callable(env) -> policy with predict``,
 * a path ending in ``.zip`` for any stable-baselines3 model (algorithm read from the file);
-* a path ending in ``.npz`` for an ARS residual policy of ``python -m train.ars`` (``config.json`` beside it).
+* a path ending in ``.npz`` for an ARS residual policy of ``python -m train.agents.ars`` (``config.json`` beside it).
 
 Each spec says which env kwargs the policy needs (for instance ``observation="full"``) and
 which vehicles it supports, so the suite builds the right env for it, and which information
@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from train import ZOO_DIR
+
 __all__ = [
     "BUILTIN",
     "TRACKS",
@@ -46,7 +48,6 @@ __all__ = [
     "zoo_specs",
 ]
 
-ZOO_DIR = Path(__file__).resolve().parent / "zoo"
 ROOT = ZOO_DIR.parent.parent
 
 #: Information tracks, by what the policy observes: ``outputs`` = the (faulty) measured h and V
@@ -290,7 +291,7 @@ def policy_spec(name: str) -> PolicySpec:
 
         env_id = config["args"]["env"]
         vehicle = gym.make(env_id).unwrapped.vehicle.name
-        from train.ars import OBSERVER_FEATURES, observes_dead_reckoning
+        from train.agents.ars import OBSERVER_FEATURES, observes_dead_reckoning
 
         base = (config.get("law") or {}).get("base", "lqr_integral")
         kind = f"linear residual on {base}" if config.get("residual") else "linear policy"
@@ -339,7 +340,7 @@ def policy_spec(name: str) -> PolicySpec:
 class AgentRun:
     """What a training run says about one of its models: algorithm, env and observation normalization.
 
-    Read by :func:`read_agent_run` from the model's directory: a ``python -m train.sb3`` run or
+    Read by :func:`read_agent_run` from the model's directory: a ``python -m train.agents.sb3`` run or
     a zoo agent (``config.json``, ``obs_normalization.json`` or ``vecnormalize.pkl``), or an
     rl-zoo3 run (``<env_id>/config.yml``, ``args.yml``, ``env_kwargs.yml``, ``vecnormalize.pkl``).
     """
@@ -356,7 +357,7 @@ class AgentRun:
     epsilon: float = 1e-8
     clip_obs: float = 10.0
     residual: dict[str, float] | None = None
-    """Bounds of a residual agent's :class:`~train.residual.ResidualLaw` (None: the model acts alone)."""
+    """Bounds of a residual agent's :class:`~train.agents.residual.ResidualLaw` (None: the model acts alone)."""
 
 
 @cache
@@ -543,7 +544,7 @@ class ZooAgent:
     Parameters
     ----------
     model_path : Path
-        ``model.zip`` of a ``python -m train.sb3`` run or a zoo agent, an rl-zoo3 run's model, or any SB3 zip.
+        ``model.zip`` of a ``python -m train.agents.sb3`` run or a zoo agent, an rl-zoo3 run's model, or any SB3 zip.
     algo : str or None
         ``"ppo"``, ``"sac"`` or ``"td3"``; default: from the run, else from the zip.
     env : gymnasium.Env or None
@@ -579,7 +580,7 @@ class ZooAgent:
         if self.run.residual is not None:
             if env is None:
                 raise ValueError(f"policy {str(model_path)!r} is a residual agent: its base law needs the env")
-            from train.residual import ResidualAgent, ResidualLaw
+            from train.agents.residual import ResidualAgent, ResidualLaw
 
             self._residual = ResidualAgent(self.model, ResidualLaw(env, **self.run.residual), self.normalize)
 
@@ -669,7 +670,7 @@ def policy_content_hash(name: str) -> str:
         model = _model_file(name)
         extra = [model.with_name(f) for f in ("obs_normalization.json", "card.json", "config.json")]
         # a residual agent flies its base law's code too
-        code = _project_sources("train.residual") if _is_residual(model) else []
+        code = _project_sources("train.agents.residual") if _is_residual(model) else []
         return _digest(
             model.read_bytes(), kwargs, *(p.read_bytes() for p in extra if p.is_file()), *(p.read_bytes() for p in code)
         )
@@ -697,7 +698,7 @@ def build_policy(name: str, env: Any) -> Any:
     if name.startswith("zoo/") or name.endswith(".npz"):
         model = _model_file(name)
         if model.suffix == ".npz":
-            from train.ars import load_policy
+            from train.agents.ars import load_policy
 
             return load_policy(model, env)
         card = json.loads(model.with_name("card.json").read_text())

@@ -1,4 +1,4 @@
-"""The recurrent residual distilled from the dead-reckoning innovation (train.distill)."""
+"""The recurrent residual distilled from the dead-reckoning innovation (train.agents.distill)."""
 
 import json
 
@@ -8,11 +8,11 @@ import pytest
 import yaml
 
 import hv_envs  # noqa: F401
-from train.distill import DistillArgs, distill
-from train.policies import ZooAgent
-from train.residual import ResidualAgent, ResidualLaw
-from train.sb3 import HYPERPARAMS_DIR, default_env_kwargs
-from train.validation import validation_score
+from train.agents.distill import DistillArgs, distill
+from train.agents.residual import ResidualAgent, ResidualLaw
+from train.agents.sb3 import HYPERPARAMS_DIR, default_env_kwargs
+from train.agents.validation import validation_score
+from train.leaderboard.registry import ZooAgent
 
 ID = "HypersonicSensorFault-v0"
 
@@ -74,7 +74,7 @@ def test_distill_refuses_an_actuator_id():
 
 
 def test_inference_error_compares_the_agent_shift_with_the_innovation(tiny_run):
-    from train.distill import inference_error
+    from train.agents.distill import inference_error
 
     result = inference_error(tiny_run / "model.zip", ("nominal", "seed000_sensor_gain"), seeds=(0,))
     keys = {f"{n}_{c}" for n in ("innovation", "shift", "error") for c in ("h_ft", "V_ftps")}
@@ -85,7 +85,7 @@ def test_inference_error_compares_the_agent_shift_with_the_innovation(tiny_run):
 
 
 def test_a_finished_run_is_refused_and_an_interrupted_one_set_aside(tmp_path):
-    from train.distill import _set_aside_unfinished
+    from train.agents.distill import _set_aside_unfinished
 
     run = tmp_path / "run"
     (run / "best").mkdir(parents=True)
@@ -100,11 +100,11 @@ def test_a_finished_run_is_refused_and_an_interrupted_one_set_aside(tmp_path):
 
 
 def test_the_episode_length_sets_the_training_distribution_and_one_episode_per_rollout():
-    from train.distill import _set_episode_length, _settings
+    from train.agents.distill import _set_episode_length, _settings
 
     hp = _settings(DistillArgs(ID))
     _set_episode_length(hp, 200.0, 0.05)
-    assert hp["env_wrapper"][0]["train.training_env.TrainingDistribution"]["episode_s"] == 200.0
+    assert hp["env_wrapper"][0]["train.agents.training_env.TrainingDistribution"]["episode_s"] == 200.0
     assert hp["distill"]["rollout_steps"] == 4000
     with pytest.raises(ValueError, match="episode_s=0.01"):
         _set_episode_length(hp, 0.01, 0.05)

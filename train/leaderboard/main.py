@@ -33,10 +33,10 @@ import hv_envs
 from hv_envs.faults import SCENARIOS
 from hv_envs.metrics import DEPARTURE_SCORE, cvar, degradation_ratio, departure_rate, stratified_bootstrap_ci
 from hv_envs.models.vehicle import make_vehicle
-from train.evaluate import Job, evaluate
-from train.policies import BUILTIN, TRACKS, PolicySpec, policy_spec, zoo_specs
+from train.eval.runner import Job, evaluate
+from train.leaderboard.registry import BUILTIN, TRACKS, PolicySpec, policy_spec, zoo_specs
 
-_CHECKOUT = Path(__file__).resolve().parent.parent
+_CHECKOUT = Path(__file__).resolve().parents[2]
 #: Where outputs go by default: the repository root in a source checkout, the working directory
 #: for an installed package (never into site-packages).
 ROOT = _CHECKOUT if (_CHECKOUT / "pyproject.toml").is_file() else Path.cwd()
@@ -510,7 +510,7 @@ def run(
     ``results/leaderboard[_<suite>]/partial/<policies>/`` and never touches the committed
     LEADERBOARD.md (unless ``out_dir`` / ``markdown`` say otherwise). The incremental store is
     ``runs/leaderboard/<suite>/episodes.jsonl`` (or ``state_dir``); its records are keyed by the
-    policy's content and the env configuration (:attr:`train.evaluate.Job.key`), so a changed
+    policy's content and the env configuration (:attr:`train.eval.runner.Job.key`), so a changed
     policy re-flies and an unchanged one reuses its episodes (the count is printed).
     ``max_jobs`` stops after that many new episodes (used to test interruption).
     """
@@ -577,7 +577,7 @@ def run(
 
 
 def _worker_count(text: str) -> int:
-    """``--workers``: an integer >= 1 (the rule of :func:`train.evaluate.evaluate`, checked at parse time)."""
+    """``--workers``: an integer >= 1 (the rule of :func:`train.eval.runner.evaluate`, checked at parse time)."""
     try:
         workers = int(text)
     except ValueError:

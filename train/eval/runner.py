@@ -41,7 +41,7 @@ EXECUTORS = ("local", "ray", "serial")
 
 @cache
 def _policy_content(policy: str) -> str:
-    from train.policies import policy_content_hash
+    from train.leaderboard.registry import policy_content_hash
 
     return policy_content_hash(policy)
 
@@ -60,7 +60,7 @@ class Job:
     def identity(self) -> dict[str, Any]:
         """What the episode depends on: the policy's CONTENT, the env configuration, the seed, the package version.
 
-        The policy enters by :func:`train.policies.policy_content_hash` (weights file, or factory
+        The policy enters by :func:`train.leaderboard.registry.policy_content_hash` (weights file, or factory
         source, design parameters and the project code it imports), never by its name alone; the
         scenario by its full definition, so a redefined scenario of the same name is a new episode.
         """
@@ -164,7 +164,7 @@ _POLICY_CACHE: dict[str, Any] = {}
 
 
 def _policy_for(job: Job, env: gym.Env) -> Any:
-    from train.policies import build_policy
+    from train.leaderboard.registry import build_policy
 
     key = json.dumps([job.policy, job.env_id, job.env_kwargs], sort_keys=True)
     if key not in _POLICY_CACHE:

@@ -1,10 +1,10 @@
 """A recurrent residual that infers a sensor fault's effect from history, taught by DAgger.
 
-    python -m train.distill --env HypersonicSensorFault-v0 [--seed S] [--iterations N] [--out DIR]
+    python -m train.agents.distill --env HypersonicSensorFault-v0 [--seed S] [--iterations N] [--out DIR]
         [--history-only | --innovation-steps] [--episode-s S]
 
 The agent is sb3-contrib's ``RecurrentPPO`` (``MlpLstmPolicy``) as a residual on ``lqr_integral``
-(:mod:`train.residual`); its first two actions shift the LQR integrators' input. The shift that
+(:mod:`train.agents.residual`); its first two actions shift the LQR integrators' input. The shift that
 undoes a sensor gain is the innovation of :class:`baselines.dead_reckoning.DeadReckoner`
 (measured minus dead-reckoned change of h and V since the episode's start; with it the law *is*
 ``lqr_dead_reckoning``): a sum over the whole episode that no single observation holds. The
@@ -18,10 +18,10 @@ time. The residual inputs are taught zero. What the agent has inferred is then i
 :func:`inference_error` compares it with the innovation of the same flight. An interrupted run
 (SIGTERM, Ctrl-C) saves its model and says in ``config.json`` where it stopped; it does not resume.
 
-Each iteration is scored on the validation set (:mod:`train.validation`), iteration 0's row
+Each iteration is scored on the validation set (:mod:`train.agents.validation`), iteration 0's row
 before any training (the zero residual: ``lqr_integral``); the lowest score is kept in ``best/``.
-The run directory is laid out as ``python -m train.sb3``'s (``config.json``, ``validation.csv``,
-``best/``, ``model.zip``, ``obs_normalization.json``): the zoo and ``train.seeds ship`` read it.
+The run directory is laid out as ``python -m train.agents.sb3``'s (``config.json``, ``validation.csv``,
+``best/``, ``model.zip``, ``obs_normalization.json``): the zoo and ``train.leaderboard.seeds ship`` read it.
 No reward is used: RL fine-tuning of the distilled agent (RecurrentPPO's own updates) is not
 done here. Settings: ``train/hyperparams/distill.yml``.
 """
@@ -41,7 +41,7 @@ import gymnasium as gym
 import numpy as np
 
 import hv_envs
-from train.evaluate import git_revision
+from train.eval.runner import git_revision
 
 __all__ = ["INFERENCE_SCENARIOS", "DistillArgs", "InnovationLabels", "distill", "inference_error", "main", "run_config"]
 
@@ -76,7 +76,7 @@ def _vec_env_wrapper() -> type:
 
 
 class InnovationLabels(_vec_env_wrapper()):
-    """Strips the innovation columns of a :class:`~train.residual.ResidualVecEnv` and keeps them as labels.
+    """Strips the innovation columns of a :class:`~train.agents.residual.ResidualVecEnv` and keeps them as labels.
 
     The wrapped env's law must have ``innovations=True`` (the last two observation columns);
     the agent sees the rest, ``labels`` holds the innovation of the latest observation (N, 2).
@@ -234,7 +234,7 @@ def open_forget_gates(lstm: Any, bias: float) -> None:
 
 
 def _settings(args: DistillArgs) -> dict[str, Any]:
-    from train.sb3 import HYPERPARAMS_DIR, TrainArgs, load_hyperparams
+    from train.agents.sb3 import HYPERPARAMS_DIR, TrainArgs, load_hyperparams
 
     path = Path(args.config) if args.config else HYPERPARAMS_DIR / "distill.yml"
     return load_hyperparams(TrainArgs(env=args.env, config=str(path)))
@@ -245,8 +245,8 @@ def _set_episode_length(hp: dict[str, Any], episode_s: float, control_dt: float)
     steps = round(episode_s / control_dt)
     if not (math.isfinite(episode_s) and steps >= 1):
         raise ValueError(f"episode_s={episode_s!r} is not allowed; allowed: at least one control period")
-    (wrapper,) = [w for w in hp["env_wrapper"] if "train.training_env.TrainingDistribution" in w]
-    wrapper["train.training_env.TrainingDistribution"]["episode_s"] = float(episode_s)
+    (wrapper,) = [w for w in hp["env_wrapper"] if "train.agents.training_env.TrainingDistribution" in w]
+    wrapper["train.agents.training_env.TrainingDistribution"]["episode_s"] = float(episode_s)
     hp["distill"]["rollout_steps"] = steps
 
 
@@ -270,13 +270,13 @@ def _set_aside_unfinished(out: Path) -> None:
 def run_config(
     args: DistillArgs, hyperparams: dict[str, Any], env_kwargs: dict[str, Any], residual: dict[str, Any]
 ) -> dict[str, Any]:
-    """What a run's ``config.json`` records before it starts (train.sb3's layout, plus ``method``)."""
+    """What a run's ``config.json`` records before it starts (train.agents.sb3's layout, plus ``method``)."""
     return {
         "args": {**asdict(args), "algo": "recurrent_ppo"},
         "hyperparams": hyperparams,
         "env_kwargs": env_kwargs,
         "residual": residual,
-        "method": "DAgger distillation of the dead-reckoning innovation (train.distill)",
+        "method": "DAgger distillation of the dead-reckoning innovation (train.agents.distill)",
         "package_version": hv_envs.__version__,
         "git_revision": git_revision(),
         "finished": False,
@@ -296,9 +296,16 @@ def distill(args: DistillArgs) -> Path:
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from train.residual import ResidualLaw, ResidualVecEnv, zero_last_layer
-    from train.sb3 import _save_run, _wrappers, default_env_kwargs, make_batched_act, make_vec_env, parse_hyperparameter
-    from train.validation import ValidationLog, target_of, validation_score
+    from train.agents.residual import ResidualLaw, ResidualVecEnv, zero_last_layer
+    from train.agents.sb3 import (
+        _save_run,
+        _wrappers,
+        default_env_kwargs,
+        make_batched_act,
+        make_vec_env,
+        parse_hyperparameter,
+    )
+    from train.agents.validation import ValidationLog, target_of, validation_score
 
     if args.env not in hv_envs.ENV_IDS or target_of(args.env) != "sensor":
         raise ValueError(f"env={args.env!r} is not allowed; allowed: the sensor-fault ids")
@@ -372,8 +379,8 @@ class _ShiftRecorder:
     """A distilled agent flying a batch, recording its integrator shift and the innovation it stands for."""
 
     def __init__(self, model_path: Path, env: gym.Env, residual: dict[str, float]) -> None:
-        from train.policies import ZooAgent
-        from train.residual import ResidualLaw
+        from train.agents.residual import ResidualLaw
+        from train.leaderboard.registry import ZooAgent
 
         self.agent = ZooAgent(model_path, env=env)
         self.law = ResidualLaw(env, innovations=True, **residual)  # the agent's law, plus the innovation
@@ -405,7 +412,7 @@ def inference_error(
     would apply). Returns per scenario the RMS of both and of their difference, for h (ft) and
     V (ft/s), over the steps flown before each row's first episode ends.
     """
-    from train.validation import first_episodes
+    from train.agents.validation import first_episodes
 
     config = json.loads((Path(model_path).parent / "config.json").read_text())
     env_id, env_kwargs = config["args"]["env"], config["env_kwargs"]
@@ -426,7 +433,7 @@ def inference_error(
 
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point."""
-    parser = argparse.ArgumentParser(prog="python -m train.distill", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m train.agents.distill", description=__doc__.splitlines()[0])
     parser.add_argument("--env", default=DistillArgs.env)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--iterations", type=int, default=None)

@@ -1,7 +1,7 @@
 """Package a training run as a zoo agent: model, normalization, config, learning curve, model card.
 
-    python -m train.zoo add runs/sb3/ppo_HypersonicSensorFault-v0_s0 --name ppo_rigid_sensor [--no-card]
-    python -m train.zoo card ppo_rigid_sensor [--from-leaderboard runs/leaderboard/default/episodes.jsonl]
+    python -m train.leaderboard.zoo add runs/sb3/ppo_HypersonicSensorFault-v0_s0 --name ppo_rigid_sensor [--no-card]
+    python -m train.leaderboard.zoo card ppo_rigid_sensor [--from-leaderboard runs/leaderboard/default/episodes.jsonl]
 
 The card's evaluation flies the agent on every scenario of the leaderboard's default suite for
 its vehicle (10 seeds on the nominal scenario, 3 elsewhere) through the same evaluator as the
@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from train.policies import ZOO_DIR
+from train.leaderboard.registry import ZOO_DIR
 
 __all__ = ["add", "write_card"]
 
@@ -88,7 +88,7 @@ def add(run_dir: Path, name: str, card: bool = True, checkpoint: int | None = No
     """
     if not (run_dir / "config.json").is_file():
         if checkpoint is not None:
-            raise ValueError(f"checkpoint={checkpoint!r}: only runs of python -m train.sb3 ship checkpoints")
+            raise ValueError(f"checkpoint={checkpoint!r}: only runs of python -m train.agents.sb3 ship checkpoints")
         return _add_rl_zoo_run(run_dir, name, card)
     config = json.loads((run_dir / "config.json").read_text())
     target = ZOO_DIR / name
@@ -101,7 +101,7 @@ def add(run_dir: Path, name: str, card: bool = True, checkpoint: int | None = No
     else:
         import pickle
 
-        from train.sb3 import write_obs_normalization
+        from train.agents.sb3 import write_obs_normalization
 
         shutil.copy(run_dir / "checkpoints" / f"model_{checkpoint}_steps.zip", target / "model.zip")
         statistics = run_dir / "checkpoints" / f"model_vecnormalize_{checkpoint}_steps.pkl"
@@ -121,13 +121,13 @@ def _add_rl_zoo_run(run_dir: Path, name: str, card: bool) -> Path:
     The zoo entry gets the same files as one of ours: ``config.json`` (rebuilt from the yml
     files), ``obs_normalization.json`` (from ``vecnormalize.pkl``), the model and the card.
     """
-    from train.policies import _read_yaml, read_agent_run
+    from train.leaderboard.registry import _read_yaml, read_agent_run
 
     models = sorted(run_dir.glob("*.zip"), key=lambda p: (p.name == "best_model.zip", p.name))
     params = [d for d in sorted(run_dir.iterdir()) if d.is_dir() and (d / "args.yml").is_file()]
     if not params or not models:
         raise ValueError(
-            f"run_dir={str(run_dir)!r} is neither a train.sb3 run (no config.json) nor an rl-zoo3 run "
+            f"run_dir={str(run_dir)!r} is neither a train.agents.sb3 run (no config.json) nor an rl-zoo3 run "
             "(<env_id>.zip beside <env_id>/args.yml)"
         )
     model = run_dir / f"{params[0].name}.zip" if (run_dir / f"{params[0].name}.zip").is_file() else models[0]
@@ -187,7 +187,7 @@ def _write_card_json(
         "resumed": bool(config["args"].get("resume")),
         "git_revision": config.get("git_revision"),
         "description": f"{config['args']['algo'].upper()} on {env_id}, trained with faults over the design bounds "
-        f"(train.training_env), {steps} steps, seed {config['args']['seed']}",
+        f"(train.agents.training_env), {steps} steps, seed {config['args']['seed']}",
     }
     if checkpoint is not None:
         meta["checkpoint"] = checkpoint
@@ -203,15 +203,15 @@ def write_card(name: str, from_leaderboard: Path | None = None) -> Path:
     ``from_leaderboard``: a leaderboard store (``episodes.jsonl``) whose records for these jobs
     are reused; only the missing episodes are flown.
     """
-    from train.evaluate import evaluate
-    from train.leaderboard import SUITES, _load_done, build_jobs
+    from train.eval.runner import evaluate
+    from train.leaderboard.main import SUITES, _load_done, build_jobs
 
     target = ZOO_DIR / name
     card = json.loads((target / "card.json").read_text())
     suite = SUITES["default"]
     policy = f"zoo/{name}"
     jobs = [j for j in build_jobs(suite, [policy]) if j.scenario != "nominal"]
-    from train.evaluate import Job
+    from train.eval.runner import Job
 
     jobs += [Job(policy, card["env_id"], "nominal", s, dict(card["env_kwargs"])) for s in range(10)]
     known = _load_done(from_leaderboard) if from_leaderboard else {}
@@ -228,8 +228,8 @@ def write_card(name: str, from_leaderboard: Path | None = None) -> Path:
         "",
         f"- algorithm: {card['algo'].upper()} (stable-baselines3), seed {card['seed']}",
         f"- trained on: `{card['env_id']}` with env kwargs `{json.dumps(card['env_kwargs'])}`; per episode a fault "
-        "set drawn from `train.training_env.TRAINING_FAULTS` and a random step command (60 s episodes); held-out "
-        "scenarios never seen",
+        "set drawn from `train.agents.training_env.TRAINING_FAULTS` and a random step command (60 s episodes); "
+        "held-out scenarios never seen",
         f"- budget: {card['timesteps']} environment steps, {card['wall_time_s'] / 60:.1f} min wall time on this "
         "2-core machine (shared with other jobs)"
         + (" — accumulated over the resumed segments where recorded" if card.get("resumed") else ""),
@@ -264,8 +264,8 @@ def write_card(name: str, from_leaderboard: Path | None = None) -> Path:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The command line of ``python -m train.zoo`` (every flag documented)."""
-    parser = argparse.ArgumentParser(prog="python -m train.zoo", description=__doc__.splitlines()[0])
+    """The command line of ``python -m train.leaderboard.zoo`` (every flag documented)."""
+    parser = argparse.ArgumentParser(prog="python -m train.leaderboard.zoo", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="{add,card}", help="what to do")
     a = sub.add_parser("add", help="copy a finished run (ours or rl-zoo3's) into train/zoo/<name> and write its card")
     a.add_argument("run_dir", type=Path, help="run directory: runs/sb3/<run> or an rl-zoo3 logs/<algo>/<env>_<n>")

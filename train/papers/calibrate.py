@@ -1,6 +1,6 @@
 """Calibrate the held-out suite by effect: the fault-unaware reference against its fault-free twin.
 
-    python -m train.calibrate [--vehicle crm_rigid ...] [--scenario NAME ...] [--seeds 0 1 2]
+    python -m train.papers.calibrate [--vehicle crm_rigid ...] [--scenario NAME ...] [--seeds 0 1 2]
                               [--workers N] [--json PATH]
 
 For every held-out scenario and vehicle this flies ``lqr_integral`` (designed on the fault-free
@@ -37,7 +37,7 @@ from baselines.lqr import LQRIntegralPolicy
 from baselines.policy import ClassicalPolicy
 from hv_envs.faults import SCENARIOS, FaultSpec, Scenario
 from hv_envs.metrics import episode_metrics
-from train.evaluate import run_episode
+from train.eval.runner import run_episode
 
 __all__ = ["AWARE", "TIER_RATIO", "calibrate", "held_out_scenarios", "main"]
 
@@ -281,7 +281,7 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point."""
-    parser = argparse.ArgumentParser(prog="python -m train.calibrate", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m train.papers.calibrate", description=__doc__.splitlines()[0])
     parser.add_argument(
         "--vehicle", action="append", choices=sorted(VEHICLE_ENV), help="vehicle (repeat); default both"
     )
