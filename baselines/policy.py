@@ -46,6 +46,7 @@ class ObservationReader:
         self.scales = base.observation_scales
         self.state_names = base.vehicle.state_names
         self._index = {name: i for i, name in enumerate(self.names)}
+        self._columns: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray]] = {}  # per tuple of names
 
     def has(self, name: str) -> bool:
         """Whether the observation contains entry ``name``."""
@@ -53,11 +54,15 @@ class ObservationReader:
 
     def read(self, observation: np.ndarray, names: tuple[str, ...]) -> np.ndarray:
         """Physical values (deviations from trim) of the named entries, shape ``(..., len(names))``."""
-        missing = [n for n in names if n not in self._index]
-        if missing:
-            raise ValueError(f"observation has no entries {missing}; it has {self.names}")
-        idx = [self._index[n] for n in names]
-        return np.asarray(observation, dtype=float)[..., idx] * self.scales[idx]
+        columns = self._columns.get(names)
+        if columns is None:
+            missing = [n for n in names if n not in self._index]
+            if missing:
+                raise ValueError(f"observation has no entries {missing}; it has {self.names}")
+            idx = np.array([self._index[n] for n in names])
+            columns = self._columns[names] = (idx, self.scales[idx])
+        idx, scales = columns
+        return np.asarray(observation, dtype=float)[..., idx] * scales
 
     def measured(self, observation: np.ndarray, channels: tuple[str, ...]) -> np.ndarray:
         """Measured deviations of the named state channels (``"h"``, ``"V"``, ...)."""

@@ -14,6 +14,7 @@ import numpy as np
 
 __all__ = [
     "DEPARTURE_SCORE",
+    "METRIC_KEYS",
     "EpisodeLog",
     "SOFT_ENVELOPE",
     "bootstrap_ci",
@@ -39,6 +40,13 @@ SOFT_ENVELOPE = {"alpha_dev_deg": 2.0, "q_bar_psf": (1500.0, 2500.0)}
 
 #: Settling band: 5 % of the commanded change.
 SETTLING_BAND = 0.05
+
+#: The keys of :func:`episode_metrics`, in its order.
+METRIC_KEYS = (
+    "nmae_h", "nmae_V", "score", "rmse_h", "rmse_V", "iae_h", "iae_V", "peak_error_h", "peak_error_V",
+    "settling_s_h", "overshoot_h", "settling_s_V", "overshoot_V", "effort", "smoothness", "saturation_fraction",
+    "envelope_violation_fraction", "max_alpha_dev_deg", "departed", "departure_time_s", "recovery_time_s",
+)  # fmt: skip
 
 
 @dataclass

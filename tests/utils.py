@@ -52,3 +52,49 @@ class TrueStateLQR:
         if extra is not None:
             a = a + extra
         return np.clip(a, -1, 1).astype(np.float32)
+
+
+def single_env_metrics(env, policy, seed):
+    """An episode flown the plain way, one ``env.step`` at a time, and its metrics: the evaluator's oracle.
+
+    The batched evaluator (``train.eval.runner.fly``) must give exactly these records: this loop
+    reads everything from the single env's ``info``, as a user's script would.
+    """
+    import numpy as np
+
+    from hv_envs.metrics import EpisodeLog, episode_metrics
+    from hv_envs.models.atmosphere import dynamic_pressure
+
+    base = env.unwrapped
+    obs, info = env.reset(seed=seed)
+    trim, params = base.trim_point.x, base.vehicle.params
+    outputs = list(base.vehicle.output_states)
+    rows = {k: [] for k in ("t", "y", "ref", "cmd", "a", "alpha", "qbar")}
+    start, terminated, truncated = True, False, False
+    while not (terminated or truncated):
+        action, _ = policy.predict(obs, episode_start=np.array([start]), deterministic=True)
+        start = False
+        action = np.clip(np.asarray(action, dtype=np.float32).reshape(-1), -1.0, 1.0)
+        obs, _, terminated, truncated, info = env.step(action)
+        x = info["state"]
+        rows["t"].append(info["time_s"])
+        rows["y"].append(x[outputs] - trim[outputs])
+        rows["ref"].append(info["reference"])
+        rows["cmd"].append(info["command"])
+        rows["a"].append(action)
+        rows["alpha"].append(x[2] - trim[2])
+        rows["qbar"].append(float(dynamic_pressure(x[0], x[1], params)) if np.all(np.isfinite(x)) else 0.0)
+    log = EpisodeLog(
+        t=np.asarray(rows["t"]),
+        y=np.nan_to_num(np.asarray(rows["y"]), nan=1e9, posinf=1e9, neginf=-1e9),
+        y_ref=np.asarray(rows["ref"]),
+        command=np.asarray(rows["cmd"]),
+        action=np.asarray(rows["a"]),
+        alpha_dev=np.nan_to_num(np.asarray(rows["alpha"]), nan=1.0),
+        q_bar=np.asarray(rows["qbar"]),
+        dt=base.control_dt,
+        terminated=bool(terminated),
+        termination=info["termination"],
+        fault_onsets=[f["onset_s"] for f in info["faults"]],
+    )
+    return {"steps": len(log.t), "termination": log.termination, **episode_metrics(log)}

@@ -35,10 +35,11 @@ import gymnasium as gym
 import numpy as np
 
 import hv_envs
+from baselines.policy import rows_matvec
 from train.agents.residual import DirectLaw, ResidualAgent, ResidualLaw
 from train.agents.training_env import TrainingSampler
-from train.agents.validation import ValidationLog, append_row, first_episodes, target_of, validation_score
-from train.eval.runner import git_revision
+from train.agents.validation import ValidationLog, append_row, first_episodes, validation_score
+from train.eval.provenance import git_revision
 
 __all__ = [
     "ARSArgs",
@@ -121,7 +122,7 @@ class LinearResidual:
         return np.concatenate([z, np.ones((z.shape[0], 1))], axis=1)
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
-        return np.clip(self.features(obs) @ self.weights.T, -1.0, 1.0), None
+        return np.clip(rows_matvec(self.weights, self.features(obs)), -1.0, 1.0), None
 
 
 def _env_kwargs(env_id: str) -> dict[str, Any]:
@@ -197,11 +198,32 @@ def save_policy(path: Path, policy: LinearResidual, law: dict[str, Any]) -> None
 
 
 def load_policy(path: Path, env: gym.Env) -> ResidualAgent:
-    """A saved ``policy.npz`` on ``env`` as a leaderboard policy (SB3's ``predict``)."""
-    data = np.load(Path(path))
-    law = make_law(env, {k: data[k].item() for k in data.files if k not in ("weights", "mean", "std")})
-    policy = LinearResidual(data["weights"], data["mean"], data["std"])
-    return ResidualAgent(policy, law, lambda o: o)
+    """A saved ``policy.npz`` on ``env`` as a leaderboard policy (SB3's ``predict``).
+
+    Raises
+    ------
+    ValueError
+        Naming the file, if it is not an ``.npz`` archive, lacks an array, or holds arrays whose
+        shapes do not fit the law it describes on ``env``.
+    """
+    try:
+        with np.load(Path(path), allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except (OSError, ValueError, EOFError) as err:
+        why = f"{type(err).__name__}: {err}"
+        raise ValueError(f"policy {str(path)!r} is not a readable ARS policy.npz ({why})") from None
+    bounds = () if str(arrays.get("base", "")) == "none" else ("ref_bound", "input_bound")  # a residual's law
+    missing = [k for k in ("weights", "mean", "std", *bounds) if k not in arrays]
+    if missing:
+        raise ValueError(f"policy {str(path)!r}: the archive lacks the arrays {missing}")
+    law = make_law(env, {k: v.item() for k, v in arrays.items() if k not in ("weights", "mean", "std")})
+    n_obs, n_act = law.n_obs, law.n_act
+    shapes = {"weights": (n_act, n_obs + 1), "mean": (n_obs,), "std": (n_obs,)}
+    wrong = {k: arrays[k].shape for k, shape in shapes.items() if arrays[k].shape != shape}
+    if wrong:
+        raise ValueError(f"policy {str(path)!r}: arrays of shapes {wrong} do not fit its law on {env.spec.id} "
+                         f"(weights {shapes['weights']}, mean and std {shapes['mean']})")  # fmt: skip
+    return ResidualAgent(LinearResidual(arrays["weights"], arrays["mean"], arrays["std"]), law, lambda o: o)
 
 
 def train(args: ARSArgs) -> Path:
@@ -212,7 +234,7 @@ def train(args: ARSArgs) -> Path:
     env_kwargs = _env_kwargs(args.env)
     bounds = _law_description(args)
     law = make_law(gym.make(args.env, **env_kwargs), bounds)
-    sampler = TrainingSampler(target_of(args.env), _episode_s(args))
+    sampler = TrainingSampler(hv_envs.ENV_IDS[args.env].target, _episode_s(args))
     n_rows = 2 * args.directions * args.episodes
     venv = gym.make_vec(
         args.env, num_envs=n_rows, vectorization_mode="vector_entry_point", episode_sampler=sampler, **env_kwargs

@@ -41,7 +41,7 @@ import gymnasium as gym
 import numpy as np
 
 import hv_envs
-from train.eval.runner import git_revision
+from train.eval.provenance import git_revision
 
 __all__ = ["INFERENCE_SCENARIOS", "DistillArgs", "InnovationLabels", "distill", "inference_error", "main", "run_config"]
 
@@ -305,9 +305,9 @@ def distill(args: DistillArgs) -> Path:
         make_vec_env,
         parse_hyperparameter,
     )
-    from train.agents.validation import ValidationLog, target_of, validation_score
+    from train.agents.validation import ValidationLog, validation_score
 
-    if args.env not in hv_envs.ENV_IDS or target_of(args.env) != "sensor":
+    if args.env not in hv_envs.ENV_IDS or hv_envs.ENV_IDS[args.env].target != "sensor":
         raise ValueError(f"env={args.env!r} is not allowed; allowed: the sensor-fault ids")
     hp = _settings(args)
     if args.episode_s is not None:

@@ -24,6 +24,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from baselines.policy import rows_matvec
+
 __all__ = ["CriticWarmup", "DirectLaw", "ResidualAgent", "ResidualLaw", "ResidualVecEnv", "zero_last_layer"]
 
 #: Integral entries of the agent's observation: ``z / INTEGRAL_OBS_S``.
@@ -136,7 +138,8 @@ class ResidualLaw:
         residual = np.clip(np.asarray(residual, dtype=float).reshape(obs.shape[0], self.n_act), -1.0, 1.0)
         x = self._scaled_state(obs)
         p = len(self.e_index)
-        u = np.clip(-x @ self.kx.T - self.z @ self.ki.T + self.input_bound * residual[:, p:], -1.0, 1.0)
+        u = -rows_matvec(self.kx, x) - rows_matvec(self.ki, self.z) + self.input_bound * residual[:, p:]
+        u = np.clip(u, -1.0, 1.0)
         self.advance(obs, u, self.ref_bound * residual[:, :p], x)
         return u.astype(np.float32)
 

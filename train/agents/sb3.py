@@ -34,7 +34,7 @@ import yaml
 
 import hv_envs
 from train import HYPERPARAMS_DIR
-from train.eval.runner import git_revision
+from train.eval.provenance import git_revision
 
 __all__ = ["TrainArgs", "main", "make_vec_env", "parse_hyperparameter", "train", "write_obs_normalization"]
 

@@ -2,12 +2,12 @@
 
 Every ``eval_freq`` steps of a training, :class:`ValidationCallback` flies the validation
 scenarios of the env id's fault target (``validation_*``, family ``"validation"`` in
-:data:`hv_envs.faults.SCENARIOS`, seeds :data:`VALIDATION_SEEDS`) as the rows of one batched
-vector env, scores them with the leaderboard's rule (mean over scenarios of the mean episode
-score, nMAE of the TRUE errors, a departure counts as :data:`~hv_envs.metrics.DEPARTURE_SCORE`),
-appends the result to ``validation.csv`` and keeps the best model in ``best/``. The rule a card
-states: *the shipped checkpoint is the one with the lowest validation score*, so no choice is
-made on the test scenarios.
+:data:`hv_envs.faults.SCENARIOS`, seeds :data:`VALIDATION_SEEDS`) with the leaderboard's batched
+evaluator (:func:`train.eval.runner.fly`), scores them with its rule (:mod:`train.eval.scoring`:
+mean over scenarios of the mean episode score, a departure counts as
+:data:`~hv_envs.metrics.DEPARTURE_SCORE`), appends the result to ``validation.csv`` and keeps the
+best model in ``best/``. The rule a card states: *the shipped checkpoint is the one with the
+lowest validation score*, so no choice is made on the test scenarios.
 """
 
 from __future__ import annotations
@@ -18,11 +18,11 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
-import hv_envs  # noqa: F401  (registers the ids)
-from hv_envs.metrics import DEPARTURE_SCORE, commanded_change, nmae
+import hv_envs
+from train.eval.runner import Episode, fly
+from train.eval.scoring import scenario_means, suite_score
 
 __all__ = [
     "VALIDATION_SEEDS",
@@ -49,11 +49,6 @@ VALIDATION_SEEDS = (1000, 1001, 1002)
 
 #: ``act(observations (N, m), episode_starts (N,)) -> actions (N, 2)``: a batched policy.
 BatchedAct = Callable[[np.ndarray, np.ndarray], np.ndarray]
-
-
-def target_of(env_id: str) -> str:
-    """The fault target of an env id (``"actuator"`` or ``"sensor"``)."""
-    return "actuator" if "Actuator" in env_id else "sensor"
 
 
 def append_row(path: Path, row: dict[str, Any]) -> None:
@@ -98,41 +93,35 @@ def first_episodes(
         running &= ~(terminated | truncated)
 
 
+class _Batched:
+    """A batched ``act(observations, episode_starts)`` behind SB3's ``predict`` (what the evaluator calls)."""
+
+    def __init__(self, act: BatchedAct) -> None:
+        self.act = act
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return self.act(observation, episode_start), None
+
+
 def validation_score(
     env_id: str, env_kwargs: dict[str, Any], act: BatchedAct, seeds: tuple[int, ...] = VALIDATION_SEEDS
 ) -> dict[str, float]:
-    """Fly every validation scenario of ``env_id`` on ``seeds`` at once; return the scores.
+    """Fly every validation scenario of ``env_id`` on ``seeds`` at once (:func:`train.eval.runner.fly`); the scores.
 
     Returns
     -------
     dict
-        ``score`` (the leaderboard's rule over the validation scenarios), ``departures``
-        (fraction of episodes) and one ``score/<scenario>`` per scenario.
+        ``score`` (the leaderboard's rule over the validation scenarios, :mod:`train.eval.scoring`),
+        ``departures`` (fraction of episodes) and one ``score/<scenario>`` per scenario.
     """
-    scenarios = VALIDATION_SETS[target_of(env_id)]
-    names = [s for s in scenarios for _ in seeds]
+    scenarios = VALIDATION_SETS[hv_envs.ENV_IDS[env_id].target]
     kwargs = {k: v for k, v in env_kwargs.items() if k not in ("episode_sampler", "scenario", "episode_s")}
-    venv = gym.make_vec(env_id, num_envs=len(names), vectorization_mode="vector_entry_point", **kwargs)
-    outputs = list(venv.unwrapped.vehicle.output_states)
-    trim = venv.unwrapped.trim_point.x[outputs]
-    n = len(names)
-    departed = np.zeros(n, dtype=bool)
-    errors, commands, lengths = [], [], np.zeros(n, dtype=int)
-    options = {"rows": [{"scenario": name} for name in names]}
-    for _, terminated, info, running in first_episodes(venv, act, [s for _ in scenarios for s in seeds], options):
-        errors.append(np.where(running[:, None], info["state"][:, outputs] - trim - info["reference"], 0.0))
-        commands.append(np.where(running[:, None], info["command"], 0.0))
-        lengths += running
-        departed |= running & terminated
-    venv.close()
-    error, command = np.stack(errors, axis=1), np.stack(commands, axis=1)  # (N, T, 2)
-    scores = np.array([
-        DEPARTURE_SCORE if departed[i] else float(np.mean(nmae(error[i, :k], commanded_change(command[i, :k]))))
-        for i, k in enumerate(lengths)
-    ])  # fmt: skip
-    out = {f"score/{s}": float(np.mean(scores[[k for k, name in enumerate(names) if name == s]])) for s in scenarios}
-    out["score"] = float(np.mean([out[f"score/{s}"] for s in scenarios]))
-    out["departures"] = float(np.mean(departed))
+    episodes = [Episode(s, seed) for s in scenarios for seed in seeds]
+    results = fly(_Batched(act), env_id, kwargs, episodes)
+    records = [{"scenario": e.scenario, "seed": e.seed, **r} for e, r in zip(episodes, results, strict=True)]
+    out = {f"score/{s}": m for s, m in scenario_means(records).items()}
+    out["score"] = suite_score(records)
+    out["departures"] = float(np.mean([r["departed"] for r in records]))
     return out
 
 

@@ -1,382 +1,313 @@
-"""One evaluator for every policy: classical controllers and SB3 agents alike.
+"""The batched evaluator: a policy flies many episodes as the rows of one task core.
 
-A *job* is plain data — policy name, env id, scenario, seed, env kwargs — so that a suite is a
-list of jobs that any executor can run: local processes (default) or a Ray cluster
-(``executor="ray"``, the optional ``ray`` extra). Each job returns one per-episode record
-(metrics on the TRUE tracking error plus provenance); records are keyed, so a run can be
-interrupted and resumed.
+:func:`fly` takes a policy object (anything with SB3's ``predict``), an env id with its kwargs and
+a list of :class:`Episode` (scenario, seed), and flies them all at once as the rows of one
+:class:`~hv_envs.core.BatchCore`: one ``predict`` call and one compiled step per control period
+for every row. A row that ends stops (no autoreset); the others go on until the last one ends.
+Row ``i`` seeded ``seed`` flies bit for bit what a single env seeded ``seed`` flies (the core's
+rows are independent), and a batched classical policy computes each row alone
+(:func:`baselines.policy.rows_matvec`), so an episode does not depend on the other episodes of
+its batch.
+
+What the metrics need from every step (true outputs, reference, command, action, angle of
+attack, dynamic pressure) is copied into per-row arrays as the rows fly; the metrics are then
+:func:`hv_envs.metrics.episode_metrics` of each row's arrays, the one scoring rule.
+
+A policy that raises, or returns an action of the wrong shape, fails every episode still in
+flight; a non-finite action fails its own row. A failed episode is a result (``failed`` names
+the exception and the step), never an exception out of :func:`fly`.
 """
 
 from __future__ import annotations
 
-import contextlib
-import hashlib
-import json
-import multiprocessing
-import os
-import queue
-import signal
-import subprocess
-import threading
-import time
-from collections.abc import Callable, Iterable, Iterator
-from dataclasses import asdict, dataclass, field
-from functools import cache
-from pathlib import Path
+from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-import hv_envs
-from hv_envs.faults import get_scenario
-from hv_envs.metrics import EpisodeLog, episode_metrics
-from hv_envs.models.atmosphere import dynamic_pressure
+import hv_envs  # noqa: F401  (registers the ids)
+from hv_envs.core import BatchCore, TaskConfig, resolve_scenario
+from hv_envs.core.config import check_keywords
+from hv_envs.core.episode import RESET_OPTIONS
+from hv_envs.core.kernel import RowFloat, RowInt
+from hv_envs.faults import Scenario
+from hv_envs.metrics import DEPARTURE_SCORE, METRIC_KEYS, EpisodeLog, episode_metrics
 from hv_envs.models.crm import RigidState
 
-__all__ = ["Job", "evaluate", "git_revision", "run_episode", "run_job"]
+__all__ = ["Episode", "failed_result", "fly", "run_episode", "single_env"]
 
-EXECUTORS = ("local", "ray", "serial")
-
-
-@cache
-def _policy_content(policy: str) -> str:
-    from train.leaderboard.registry import policy_content_hash
-
-    return policy_content_hash(policy)
+# column blocks of the core's row state, as slices (a gather per step costs more than the step)
+_TIME = int(RowFloat.TIME)
+_REF = slice(int(RowFloat.REF_H), int(RowFloat.REF_V) + 1)
+_LEVEL = slice(int(RowFloat.LEVEL_H), int(RowFloat.LEVEL_V) + 1)
+_U_APPLIED = slice(int(RowFloat.U_APP0), int(RowFloat.U_APP1) + 1)
 
 
 @dataclass(frozen=True)
-class Job:
-    """One episode to run: which policy, where, under which scenario, with which seed."""
+class Episode:
+    """One episode to fly: a scenario (its name, or the object), the seed of its draws, and whether to trace it."""
 
-    policy: str
-    env_id: str
-    scenario: str
+    scenario: str | Scenario
     seed: int
-    env_kwargs: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def identity(self) -> dict[str, Any]:
-        """What the episode depends on: the policy's CONTENT, the env configuration, the seed, the package version.
-
-        The policy enters by :func:`train.leaderboard.registry.policy_content_hash` (weights file, or factory
-        source, design parameters and the project code it imports), never by its name alone; the
-        scenario by its full definition, so a redefined scenario of the same name is a new episode.
-        """
-        return {
-            "policy_content": _policy_content(self.policy),
-            "env_id": self.env_id,
-            "env_kwargs": self.env_kwargs,
-            "scenario": get_scenario(self.scenario).to_dict(),
-            "seed": self.seed,
-            "package_version": hv_envs.__version__,
-        }
-
-    @property
-    def key(self) -> str:
-        """Identity of the job in a results file: a digest of :attr:`identity` (the same content, the same key)."""
-        text = json.dumps(self.identity, sort_keys=True, default=str)
-        return hashlib.sha256(text.encode()).hexdigest()[:24]
+    trace: bool = False
 
 
-def _git(*args: str) -> str:
-    return subprocess.run(
-        ["git", *args], capture_output=True, text=True, check=True, cwd=Path(__file__).resolve().parent
-    ).stdout.strip()
+def _split_kwargs(env_id: str, env_kwargs: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The registered id's kwargs with ``env_kwargs``, split into the task's and one episode's (scenario, ...)."""
+    merged = {**gym.spec(env_id).kwargs, **env_kwargs}
+    episode = {k: merged.pop(k) for k in RESET_OPTIONS if k in merged}
+    check_keywords(merged, RESET_OPTIONS)
+    return merged, episode
 
 
-@cache
-def git_revision() -> str:
-    """The git revision of the working tree (``"unknown"`` outside a repository)."""
-    try:
-        dirty = _git("status", "--porcelain", "--untracked-files=no")
-        return _git("rev-parse", "--short=12", "HEAD") + ("-dirty" if dirty else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
+def single_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
+    """The single env of ``env_id`` with ``env_kwargs``: what a policy factory is given to design on."""
+    return gym.make(env_id, **env_kwargs)
 
 
-def run_episode(
-    env: gym.Env, policy: Any, seed: int, options: dict[str, Any] | None = None, trace_every: int = 0
-) -> tuple[EpisodeLog, dict[str, Any]]:
-    """Fly one episode; return its log and (if ``trace_every``) a downsampled trace.
+class _Recorder:
+    """Per-row arrays of what the metrics (and the plots' traces) need, filled step by step.
 
-    The policy sees only observations; the log takes the ground truth from ``info``.
+    Every step copies every row (contiguous column blocks, no gathers); a row's arrays end at its
+    ``length``, what a finished row copies after it is never read.
     """
-    base = env.unwrapped
-    obs, info = env.reset(seed=seed, options=options)
-    trim = base.trim_point.x
-    params = base.vehicle.params
-    outputs = list(base.vehicle.output_states)
-    rows: dict[str, list[Any]] = {k: [] for k in ("t", "y", "y_meas", "ref", "cmd", "a", "alpha", "qbar", "u")}
-    # info["measurement"] holds h, V ("outputs") or every state ("full"), in state order
-    measured_outputs = list(range(len(outputs))) if base.observation_mode == "outputs" else outputs
-    start = True
-    while True:
-        action, _ = policy.predict(obs, episode_start=np.array([start]), deterministic=True)
-        start = False
-        action = np.clip(np.asarray(action, dtype=np.float32).reshape(-1), -1.0, 1.0)
-        obs, _, terminated, truncated, info = env.step(action)
-        x = info["state"]
-        rows["t"].append(info["time_s"])
-        rows["y"].append(x[outputs] - trim[outputs])
-        rows["y_meas"].append(info["measurement"][measured_outputs] - trim[outputs])
-        rows["ref"].append(info["reference"])
-        rows["cmd"].append(info["command"])
-        rows["a"].append(action)
-        rows["alpha"].append(x[RigidState.ALPHA] - trim[RigidState.ALPHA])
-        rows["qbar"].append(
-            float(dynamic_pressure(x[RigidState.H], x[RigidState.V], params)) if np.all(np.isfinite(x)) else np.nan
+
+    def __init__(self, core: BatchCore, steps: int) -> None:
+        n = core.num_rows
+        vehicle = core.config.vehicle
+        self.trim = core.config.trim_point.x
+        self.params = vehicle.params
+        ih, iv = vehicle.output_states
+        if (ih, iv) != (RigidState.H, RigidState.V) or RigidState.ALPHA != 2:
+            raise ValueError(f"the recorder reads h, V, alpha as the first three states, got {vehicle.state_names}")
+        self.t = np.zeros((n, steps))
+        self.state = np.zeros((n, steps, 3))  # true h, V, alpha
+        self.y_measured = np.zeros((n, steps, 2))
+        self.ref = np.zeros((n, steps, 3))  # REF_H, REF_H_DOT, REF_V: the reference is columns 0 and 2
+        self.command = np.zeros((n, steps, 2))
+        self.action = np.zeros((n, steps, 2), dtype=np.float32)
+        self.u = np.zeros((n, steps, 2))
+        self.length = np.zeros(n, dtype=np.int64)
+
+    def record(self, core: BatchCore, k: int, action: np.ndarray) -> None:
+        """Copy step ``k`` of every row."""
+        floats = core.floats
+        self.t[:, k] = floats[:, _TIME]
+        self.state[:, k] = core.x[:, :3]
+        self.y_measured[:, k] = core.measured[:, :2]
+        self.ref[:, k] = floats[:, _REF]
+        self.command[:, k] = floats[:, _LEVEL]
+        self.action[:, k] = action
+        self.u[:, k] = floats[:, _U_APPLIED]
+
+    def outputs(self, i: int) -> np.ndarray:
+        """Row ``i``'s TRUE ``[dh, dV]`` per step."""
+        return self.state[i, : self.length[i], :2] - self.trim[:2]
+
+    def reference(self, i: int) -> np.ndarray:
+        """Row ``i``'s ``[dh_ref, dV_ref]`` per step."""
+        return self.ref[i, : self.length[i], ::2]
+
+    def log(self, i: int, dt: float, termination: str | None, onsets: list[float]) -> EpisodeLog:
+        """Row ``i``'s :class:`~hv_envs.metrics.EpisodeLog` (non-finite values as the metrics expect them)."""
+        k = self.length[i]
+        h, v, alpha = self.state[i, :k].T
+        rigid = getattr(self.params, "rigid", self.params)
+        with np.errstate(over="ignore", invalid="ignore"):
+            q_bar = 0.5 * rigid.rho_0 * np.exp(-(h - rigid.h_0) / rigid.h_s) * v * v
+        if termination == "non_finite_state":  # the one step whose state is not finite: no q_bar
+            q_bar[-1] = 0.0
+        return EpisodeLog(
+            t=self.t[i, :k],
+            y=np.nan_to_num(self.outputs(i), nan=1e9, posinf=1e9, neginf=-1e9),
+            y_ref=self.reference(i),
+            command=self.command[i, :k],
+            action=self.action[i, :k],
+            alpha_dev=np.nan_to_num(alpha - self.trim[RigidState.ALPHA], nan=1.0),
+            q_bar=q_bar,
+            dt=dt,
+            terminated=termination is not None,
+            termination=termination,
+            fault_onsets=onsets,
         )
-        rows["u"].append(info["u_applied"])
-        if terminated or truncated:
-            break
-    log = EpisodeLog(
-        t=np.asarray(rows["t"]),
-        y=np.nan_to_num(np.asarray(rows["y"]), nan=1e9, posinf=1e9, neginf=-1e9),
-        y_ref=np.asarray(rows["ref"]),
-        command=np.asarray(rows["cmd"]),
-        action=np.asarray(rows["a"]),
-        alpha_dev=np.nan_to_num(np.asarray(rows["alpha"]), nan=1.0),
-        q_bar=np.nan_to_num(np.asarray(rows["qbar"]), nan=0.0),
-        dt=base.control_dt,
-        terminated=bool(terminated),
-        termination=info["termination"],
-        # the runtime onset (drawn per episode where the spec has onset_range_s), one per expanded fault
-        fault_onsets=[f["onset_s"] for f in info["faults"]],
-    )
-    trace: dict[str, Any] = {}
-    if trace_every:
-        sl = slice(None, None, trace_every)
-        trace = {
-            "t": log.t[sl].tolist(),
-            "y": log.y[sl].tolist(),
-            "y_measured": np.nan_to_num(np.asarray(rows["y_meas"]), nan=1e9, posinf=1e9, neginf=-1e9)[sl].tolist(),
-            "y_ref": log.y_ref[sl].tolist(),
-            "u": np.asarray(rows["u"])[sl].tolist(),
-            "fault_onsets": log.fault_onsets,
+
+    def trace(self, i: int, every: int, onsets: list[float]) -> dict[str, Any]:
+        """Row ``i``'s every ``every``-th step (for plots)."""
+        k = self.length[i]
+        sl = slice(0, k, every)
+        finite = lambda a: np.nan_to_num(a, nan=1e9, posinf=1e9, neginf=-1e9)  # noqa: E731
+        return {
+            "t": self.t[i, sl].tolist(),
+            "y": finite(self.outputs(i)[sl]).tolist(),
+            "y_measured": finite(self.y_measured[i, sl] - self.trim[:2]).tolist(),
+            "y_ref": self.reference(i)[sl].tolist(),
+            "u": self.u[i, sl].tolist(),
+            "fault_onsets": onsets,
         }
-    return log, trace
 
 
-#: Policies built in this process, per (policy, env id, env kwargs): designs are solved once per worker.
-_POLICY_CACHE: dict[str, Any] = {}
+def _failure(error: BaseException, step: int) -> dict[str, Any]:
+    return {"type": type(error).__name__, "message": str(error)[:500], "step": int(step)}
 
 
-def _policy_for(job: Job, env: gym.Env) -> Any:
-    from train.leaderboard.registry import build_policy
-
-    key = json.dumps([job.policy, job.env_id, job.env_kwargs], sort_keys=True)
-    if key not in _POLICY_CACHE:
-        _POLICY_CACHE[key] = build_policy(job.policy, env)
-    return _POLICY_CACHE[key]
-
-
-def run_job(job: Job | dict[str, Any], trace_every: int = 0) -> dict[str, Any]:
-    """Run one job and return its per-episode record (plain data)."""
-    job = job if isinstance(job, Job) else Job(**job)
-    started = time.perf_counter()
-    env = gym.make(job.env_id, scenario=job.scenario, **job.env_kwargs)
-    policy = _policy_for(job, env)
-    log, trace = run_episode(env, policy, job.seed, trace_every=trace_every)
-    scenario = get_scenario(job.scenario)
-    record = {
-        "key": job.key,
-        "policy": job.policy,
-        "env_id": job.env_id,
-        "vehicle": env.unwrapped.vehicle.name,
-        "scenario": job.scenario,
-        "family": scenario.family,
-        "severity": scenario.severity,
-        "seed": job.seed,
-        "env_kwargs": job.env_kwargs,
-        "integral": env.unwrapped.integral_mode,
-        "steps": len(log.t),
-        "termination": log.termination,
-        **episode_metrics(log),
-        "package_version": hv_envs.__version__,
-        "git_revision": git_revision(),
-        "wall_s": time.perf_counter() - started,
-    }
-    if trace:
-        record["trace"] = trace
-    env.close()
-    return record
+def _actions(policy: Any, obs: np.ndarray, starts: np.ndarray, n: int, n_inputs: int) -> np.ndarray:
+    """The policy's actions for every row, as the env would take them (float32, clipped); raises on a bad shape."""
+    action, _ = policy.predict(obs, episode_start=starts, deterministic=True)
+    if action is None:
+        raise TypeError("predict returned None for the action")
+    action = np.asarray(action, dtype=np.float32)
+    if action.size != n * n_inputs:
+        raise ValueError(f"predict returned an action of shape {action.shape} for {n} observations; expected ({n}, "
+                         f"{n_inputs})")  # fmt: skip
+    return np.clip(action.reshape(n, n_inputs), -1.0, 1.0)
 
 
-def _one_torch_thread() -> int | None:
-    """Run torch on one thread; return the previous count (None without torch).
+@dataclass
+class _Flight:
+    """The rows after flying: the core, what was recorded, and each row's failure (None if it flew)."""
 
-    An agent's forward pass per env step is a small MLP: a second torch thread only adds
-    synchronisation, and on a busy 2-core machine it made an SAC episode 7x slower (measured).
-    """
-    try:
-        import torch
-    except ImportError:  # pragma: no cover - torch comes with the train extra
-        return None
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    return previous
+    core: BatchCore
+    recorder: _Recorder
+    failed: list[dict[str, Any] | None]
 
 
-def _worker_init() -> None:
-    """Pool worker set-up: one torch thread, and Ctrl-C left to the parent.
-
-    A terminal's Ctrl-C reaches the whole process group; the parent alone decides what to keep
-    and then terminates the workers, so a worker must not die on its own mid-episode.
-    """
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _one_torch_thread()
-
-
-def _run_local(jobs: list[Job], workers: int, trace_every: int) -> Iterator[dict[str, Any]]:
-    """Records in completion order; on Ctrl-C, the finished ones, then ``KeyboardInterrupt``.
-
-    At most ``workers`` jobs are in flight, so no worker starts an episode after Ctrl-C; the
-    pool is terminated on the way out (``Pool.__exit__``), so the running episodes are
-    discarded at once instead of being flown and thrown away.
-    """
-    if workers <= 1:
-        previous = _one_torch_thread()
+def _fly_rows(policy: Any, config: TaskConfig, episode_kwargs: dict[str, Any], episodes: Sequence[Episode]) -> _Flight:
+    """Reset one row per episode and fly them all until the last ends (module docstring)."""
+    n = len(episodes)
+    core = BatchCore(config, n, parallel=False)  # the single env's kernel: compiled once for both
+    rngs = [gym.utils.seeding.np_random(int(e.seed))[0] for e in episodes]
+    base = resolve_scenario(episodes[0].scenario)
+    core.reset_rows(np.arange(n), rngs, base, [{**episode_kwargs, "scenario": e.scenario} for e in episodes])
+    steps = int(core.ints[:, RowInt.MAX_STEPS].max())
+    flight = _Flight(core, _Recorder(core, steps), [None] * n)
+    n_inputs = core.actions.shape[1]
+    running = np.ones(n, dtype=bool)
+    starts = np.ones(n, dtype=bool)
+    for k in range(steps):
         try:
-            for job in jobs:
-                yield run_job(job, trace_every)
-        finally:
-            if previous is not None:
-                import torch
-
-                torch.set_num_threads(previous)
-        return
-    finished: queue.SimpleQueue = queue.SimpleQueue()  # records, or a job's exception
-    queued = iter(jobs)
-    with (
-        _ctrl_c_deferred() as interrupted,
-        multiprocessing.get_context().Pool(workers, initializer=_worker_init) as pool,
-    ):
-
-        def submit() -> int:
-            job = next(queued, None)
-            if job is None:
-                return 0
-            pool.apply_async(run_job, (asdict(job), trace_every), callback=finished.put, error_callback=finished.put)
-            return 1
-
-        in_flight = sum(submit() for _ in range(workers))
-        while in_flight and not interrupted.is_set():
-            try:
-                result = finished.get(timeout=_POLL_S)
-            except queue.Empty:
-                continue
-            in_flight -= 1
-            if isinstance(result, BaseException):
-                raise result
-            if not interrupted.is_set():
-                in_flight += submit()
-            yield result
-        if interrupted.is_set():
-            yield from _in_transit(finished, in_flight)
-            raise KeyboardInterrupt
+            action = _actions(policy, core.obs.copy(), starts, n, n_inputs)
+        except Exception as error:  # noqa: BLE001  (any failure of a user's policy is a result)
+            for i in np.flatnonzero(running):
+                flight.failed[i] = _failure(error, k)
+            break
+        if k == 0:
+            starts[:] = False
+        finite = np.isfinite(action).all(axis=1)
+        if not finite.all():
+            for i in np.flatnonzero(running & ~finite):
+                flight.failed[i] = _failure(ValueError(f"non-finite action {action[i].tolist()}"), k)
+                running[i] = False
+            action[~finite] = 0.0
+        core.live[:] = running
+        core.actions[:] = action
+        core.step()
+        flight.recorder.record(core, k, action)
+        flight.recorder.length[running] = k + 1
+        running &= ~core.ended.any(axis=1)
+        if not running.any():
+            break
+    return flight
 
 
-@contextlib.contextmanager
-def _ctrl_c_deferred() -> Iterator[threading.Event]:
-    """Turn the first Ctrl-C into an event the executor checks between records (a second one raises at once).
-
-    A ``KeyboardInterrupt`` raised at an arbitrary bytecode could drop a record taken from the
-    queue but not yet delivered, or cut a line being written to a store; the event is checked
-    only between records. Outside the main thread (where Python delivers signals) nothing changes.
-    """
-    interrupted = threading.Event()
-
-    def on_sigint(signum: int, frame: Any) -> None:
-        if interrupted.is_set():
-            raise KeyboardInterrupt
-        interrupted.set()
-
-    try:
-        previous = signal.signal(signal.SIGINT, on_sigint)
-    except ValueError:  # not the main thread
-        yield interrupted
-        return
-    try:
-        yield interrupted
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-#: How often the executor looks at the Ctrl-C event while waiting for a record (s).
-_POLL_S = 0.05
-#: After Ctrl-C, how long to wait for a result already on its way from a worker (s).
-_IN_TRANSIT_S = 0.2
-
-
-def _in_transit(finished: queue.SimpleQueue, in_flight: int) -> Iterator[dict[str, Any]]:
-    """The records that arrive within :data:`_IN_TRANSIT_S` of each other, without waiting for running episodes."""
-    for _ in range(in_flight):
-        try:
-            result = finished.get(timeout=_IN_TRANSIT_S)
-        except queue.Empty:
-            return
-        if not isinstance(result, BaseException):
-            yield result
-
-
-def _run_ray(jobs: list[Job], trace_every: int) -> Iterator[dict[str, Any]]:
-    try:
-        import ray
-    except ImportError as err:
-        raise ValueError('executor="ray" needs Ray: pip install "hv-ftc-bench[ray]"') from err
-    if not ray.is_initialized():
-        ray.init(ignore_reinit_error=True, include_dashboard=False, log_to_driver=False)
-    remote = ray.remote(run_job)
-    pending = [remote.remote(asdict(job), trace_every) for job in jobs]
-    while pending:
-        done, pending = ray.wait(pending, num_returns=1)
-        yield ray.get(done[0])
-
-
-def evaluate(
-    jobs: Iterable[Job],
-    executor: str = "local",
-    workers: int | None = None,
+def fly(
+    policy: Any,
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    episodes: Sequence[Episode],
     trace_every: int = 0,
-    on_record: Callable[[dict[str, Any]], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Run ``jobs`` and return their records, sorted by key (so runs compare equal).
+    """Fly ``episodes`` with ``policy`` as the rows of one batched core; one result per episode, in order.
 
     Parameters
     ----------
-    jobs : iterable of Job
-    executor : {"local", "ray", "serial"}
-        Local processes, a Ray cluster, or this process.
-    workers : int or None
-        Local processes, >= 1 (default: the number of CPUs).
+    policy : object with SB3's ``predict``
+        Called once per control period on the observations of every row, shape ``(N, m)``, with
+        ``episode_start`` true on the first call; it returns actions ``(N, n_inputs)``. Rows that
+        have ended still get observations (their last ones); their actions are ignored.
+    env_id : str
+        A registered hv_envs id.
+    env_kwargs : dict
+        Its ``gym.make`` kwargs (task and episode keys, e.g. ``observation``, ``episode_s``).
+    episodes : sequence of Episode
+        At least one.
     trace_every : int
-        Keep every n-th step of each episode in ``record["trace"]`` (0: no trace).
-    on_record : callable or None
-        Called with each record as it completes (incremental writing, progress bars).
+        Keep every n-th step of each traced episode (:attr:`Episode.trace`) in ``result["trace"]``
+        (0: no trace).
 
-    Raises
-    ------
-    KeyboardInterrupt
-        On Ctrl-C (SIGINT), within about a second: every episode finished by then has been
-        passed to ``on_record``; the running and queued ones are discarded (local executor).
-    ValueError
-        On an unknown executor or ``workers`` < 1.
+    Returns
+    -------
+    list of dict
+        Per episode: ``vehicle``, ``integral``, ``steps``, ``termination``, every metric of
+        :func:`hv_envs.metrics.episode_metrics`, ``failed`` (``None``, or the exception's
+        ``type``, ``message`` and ``step``; a failed episode scores
+        :data:`~hv_envs.metrics.DEPARTURE_SCORE` with its other metrics NaN) and the trace.
     """
-    if executor not in EXECUTORS:
-        raise ValueError(f"executor={executor!r} is not allowed; allowed: {EXECUTORS}")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ValueError(f"workers={workers!r} is not allowed; allowed: an integer >= 1, or None for the CPU count")
-    jobs = list(jobs)
-    if executor == "ray":
-        stream = _run_ray(jobs, trace_every)
+    if not episodes:
+        raise ValueError("episodes must hold at least one Episode, got none")
+    task_kwargs, episode_kwargs = _split_kwargs(env_id, env_kwargs)
+    flight = _fly_rows(policy, TaskConfig.from_kwargs(**task_kwargs), episode_kwargs, episodes)
+    core = flight.core
+    terminations, onsets = core.terminations(), core.fault_arrays()["onset_s"]
+    return [
+        _result(core, flight.recorder, i, terminations[i], onsets[i, : core.plans[i].faults.n_slots].tolist(),
+                flight.failed[i], trace_every if episodes[i].trace else 0)
+        for i in range(len(episodes))
+    ]  # fmt: skip
+
+
+def run_episode(env: gym.Env, policy: Any, seed: int, trace_every: int = 0) -> tuple[EpisodeLog, dict[str, Any]]:
+    """Fly one episode of ``env``'s configuration and scenario (a batch of one); its log and (if asked) trace.
+
+    For envs built by hand (a custom scenario object, a linear plant, another control period):
+    the same machinery as :func:`fly`. A policy failure raises ``RuntimeError``.
+    """
+    base = env.unwrapped
+    flight = _fly_rows(policy, base.task, {}, [Episode(base.scenario, seed)])
+    if flight.failed[0]:
+        raise RuntimeError(f"the policy failed: {flight.failed[0]}")
+    core = flight.core
+    termination = core.terminations()[0]
+    onsets = core.fault_arrays()["onset_s"][0, : core.plans[0].faults.n_slots].tolist()
+    log = flight.recorder.log(0, core.config.control_dt, termination, onsets)
+    return log, (flight.recorder.trace(0, trace_every, onsets) if trace_every else {})
+
+
+def _result(
+    core: BatchCore,
+    recorder: _Recorder,
+    i: int,
+    termination: str | None,
+    onsets: list[float],
+    failed: dict[str, Any] | None,
+    every: int,
+) -> dict[str, Any]:
+    out: dict[str, Any] = {
+        "vehicle": core.config.vehicle.name,
+        "integral": core.config.integral,
+        "steps": int(recorder.length[i]),
+        "termination": None if failed else termination,
+    }
+    if failed is None and recorder.length[i]:
+        log = recorder.log(i, core.config.control_dt, termination, onsets)
+        out.update(episode_metrics(log), failed=None)
     else:
-        n = 1 if executor == "serial" else (workers or os.cpu_count() or 1)
-        stream = _run_local(jobs, n, trace_every)
-    records = []
-    for record in stream:
-        records.append(record)
-        if on_record is not None:
-            on_record(record)
-    return sorted(records, key=lambda r: r["key"])
+        out.update(_failed_metrics(), failed=failed or _failure(RuntimeError("the episode flew no step"), 0))
+        out["termination"] = None
+    if every:
+        out["trace"] = recorder.trace(i, every, onsets)
+    return out
+
+
+def failed_result(vehicle: str, error: BaseException) -> dict[str, Any]:
+    """The result of an episode that could not fly at all (its policy could not be built, say)."""
+    return {"vehicle": vehicle, "integral": None, "steps": 0, "termination": None, **_failed_metrics(),
+            "failed": _failure(error, 0)}  # fmt: skip
+
+
+def _failed_metrics() -> dict[str, Any]:
+    """A failed episode's metrics: the departure score, every other metric NaN (it did not fly to the end)."""
+    out: dict[str, Any] = dict.fromkeys(METRIC_KEYS, float("nan"))
+    out.update(score=DEPARTURE_SCORE, departed=False)
+    return out

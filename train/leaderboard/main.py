@@ -1,163 +1,61 @@
 """The main job: every baseline and every zoo agent on the standard scenario suite.
 
     python -m train.leaderboard [--suite default|full|smoke] [--policy NAME ...] [--workers N]
+                                [--vehicle V] [--track T] [--scenario S|FAMILY] [--seeds 0-4]
                                 [--executor local|ray|serial] [--fresh]
 
 Writes ``LEADERBOARD.md`` (ranked tables), ``results/leaderboard/episodes.{csv,json}``
-(per-episode records with package version, env ids, seeds and git revision) and PNG plots
-(tracking responses with fault onsets; score against fault severity). Each finished episode
-is appended to ``runs/leaderboard/<suite>/episodes.jsonl`` at once, so an interrupted run
-started again finishes only the remaining episodes (``--fresh`` starts over).
+(per-episode records with package version, suite version, env ids and seeds) and PNG plots
+(tracking responses with fault onsets; score against fault severity). Each finished episode is
+appended to ``runs/leaderboard/<suite>/episodes.jsonl`` at once (:mod:`train.eval.store`), so an
+interrupted run started again finishes only the remaining episodes (``--fresh`` re-flies the
+selected policies).
 
-Add a policy with ``--policy module:factory`` (``factory(env)`` returns an object with SB3's
-``predict``) or ``--policy path/to/model.zip``; it gets its rows next to the built-ins.
+Add a policy with ``--policy module:factory`` or ``--policy path/to/file.py:factory``
+(``factory(env)`` returns an object with SB3's ``predict``) or ``--policy path/to/model.zip``; it
+gets its rows next to the built-ins.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import hashlib
 import json
-import math
-import textwrap
+import sys
 import time
-from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-import hv_envs
 from hv_envs.faults import SCENARIOS
-from hv_envs.metrics import DEPARTURE_SCORE, cvar, degradation_ratio, departure_rate, stratified_bootstrap_ci
-from hv_envs.models.vehicle import make_vehicle
-from train.eval.runner import Job, evaluate
-from train.leaderboard.registry import BUILTIN, TRACKS, PolicySpec, policy_spec, zoo_specs
+from hv_envs.faults.scenarios import FAMILIES as SCENARIO_FAMILIES
+from hv_envs.metrics import METRIC_KEYS
+from train.eval.executors import EXECUTORS, run_units
+from train.eval.provenance import git_revision
+from train.eval.runner import Episode, fly, single_env
+from train.eval.store import RecordStore
+from train.leaderboard.jobs import Job, fly_group, group_jobs
+from train.leaderboard.plots import write_plots
+from train.leaderboard.registry import BUILTIN, TRACKS, PolicySpec, check_policy, policy_spec, zoo_specs
+from train.leaderboard.suite import SUITE_VERSION, SUITES, Filters, build_jobs
+from train.leaderboard.tables import write_markdown, write_records
+
+__all__ = ["ROOT", "RunResult", "default_policies", "main", "run"]
 
 _CHECKOUT = Path(__file__).resolve().parents[2]
 #: Where outputs go by default: the repository root in a source checkout, the working directory
 #: for an installed package (never into site-packages).
 ROOT = _CHECKOUT if (_CHECKOUT / "pyproject.toml").is_file() else Path.cwd()
 
-#: Env id per vehicle and fault target (nominal scenarios use the sensor id).
-ENV_FOR = {
-    ("crm_rigid", "sensor"): "HypersonicSensorFault-v0",
-    ("crm_rigid", "actuator"): "HypersonicActuatorFault-v0",
-    ("crm_flexible", "sensor"): "FlexibleHypersonicSensorFault-v0",
-    ("crm_flexible", "actuator"): "FlexibleHypersonicActuatorFault-v0",
-}
-
-#: Version of the scenario suite, recorded in every record and in LEADERBOARD.md. 1: fixed-size
-#: held-out faults (seeds replayed one episode); 2: held-out faults calibrated by effect on
-#: lqr_integral, with sizes, onsets and commands drawn per seed, information tracks.
-SUITE_VERSION = 2
-
-#: Held-out scenarios of the default suite: the medium tier of every tiered kind, every single-tier
-#: kind, and the three tiers of the actuator loss for the severity plot (the full suite flies all).
-_DEFAULT_HELD_OUT = (
-    "sensor_bias_h_medium",
-    "sensor_drift_V_medium",
-    "sensor_noise_h_medium",
-    "sensor_noise_V_medium",
-    "sensor_noise_alpha_q_medium",
-    "sensor_drift_alpha_medium",
-    "sensor_drift_q_medium",
-    "actuator_gain_easy",
-    "actuator_gain_medium",
-    "actuator_gain_hard",
-    "actuator_limit_Phi_medium",
-    "combined_medium",
-    "actuator_rate_Phi",
-    "actuator_stuck_elevator",
-    "actuator_stuck_offset_elevator",
-    "actuator_limit_elevator",
-    "actuator_rate_elevator",
-    "sensor_frozen_h",
-    "midflight_actuator_loss",
-)
-_LEADERBOARD_SCENARIOS = tuple(sorted(n for n, s in SCENARIOS.items() if s.family != "validation"))
-
-
-@dataclass(frozen=True)
-class Suite:
-    """Scenarios per vehicle and the evaluation seeds.
-
-    A deterministic scenario (:attr:`hv_envs.faults.Scenario.random` false: nothing drawn per
-    episode) is flown on the first seed only; the others replay it bit for bit.
-    """
-
-    name: str
-    seeds: tuple[int, ...]
-    scenarios: dict[str, tuple[str, ...]]
-
-    def seeds_for(self, scenario: str) -> tuple[int, ...]:
-        """Seeds flown on ``scenario``: all of them, or the first for a deterministic scenario."""
-        return self.seeds if SCENARIOS[scenario].random else self.seeds[:1]
-
-
-SUITES = {
-    "default": Suite(
-        "default",
-        (0, 1, 2),
-        {
-            "crm_rigid": (
-                "nominal",
-                "seed000_sensor_gain",
-                "seed000_sensor_gain_calm",
-                "seed001_sensor_gain",
-                "seed001_actuator_gain",
-                *_DEFAULT_HELD_OUT,
-            ),
-            # seed 000 is a rigid-vehicle paper; its 500 s scenarios are left to --suite full here
-            "crm_flexible": ("nominal", "seed001_sensor_gain", "seed001_actuator_gain", *_DEFAULT_HELD_OUT),
-        },
-    ),
-    "full": Suite(
-        "full", tuple(range(10)), {"crm_rigid": _LEADERBOARD_SCENARIOS, "crm_flexible": _LEADERBOARD_SCENARIOS}
-    ),
-    "smoke": Suite("smoke", (0,), {"crm_rigid": ("nominal", "sensor_bias_h_medium")}),
-}
-
-
-def _target(scenario: str) -> str:
-    faults = SCENARIOS[scenario].faults
-    return "actuator" if faults and all(f.target == "actuator" for f in faults) else "sensor"
-
-
-def observable(scenario: str, track: str, vehicle: str) -> bool:
-    """Whether a policy of ``track`` can see the scenario's faults at all.
-
-    The ``outputs`` track measures h and V only: a scenario whose every fault corrupts another
-    sensor (alpha, q) changes nothing it observes, so it is not flown there.
-    """
-    faults = SCENARIOS[scenario].faults
-    if track != "outputs" or not faults:
-        return True
-    outputs = {make_vehicle(vehicle).state_names[i] for i in make_vehicle(vehicle).output_states}
-    return any(f.target == "actuator" or f.channel in outputs | {"all"} for f in faults)
-
-
-def build_jobs(suite: Suite, policies: list[str]) -> list[Job]:
-    """Every (policy, env, scenario, seed) of the suite that the policy can fly and observe."""
-    jobs = []
-    for name in policies:
-        spec = policy_spec(name)
-        for vehicle, scenarios in suite.scenarios.items():
-            if vehicle not in spec.vehicles:
-                continue
-            for scenario in scenarios:
-                if not observable(scenario, spec.track, vehicle):
-                    continue
-                env_id = ENV_FOR[(vehicle, _target(scenario))]
-                if spec.env_ids is not None and env_id not in spec.env_ids:
-                    # a zoo agent flies every scenario of its vehicle, on the id it was trained on
-                    env_id = spec.env_ids[0]
-                jobs.extend(
-                    Job(name, env_id, scenario, seed, dict(spec.env_kwargs)) for seed in suite.seeds_for(scenario)
-                )
-    return jobs
+#: Fields every stored record has (a record without one is not used).
+RECORD_FIELDS = ("policy", "env_id", "scenario", "seed", "env_kwargs", "vehicle", "family", "steps", "termination",
+                 "failed", *METRIC_KEYS)  # fmt: skip
+#: No filter: the whole suite.
+ALL = Filters()
+#: Every n-th step of each scenario's first-seed episode is kept for the plots.
+TRACE_EVERY = 10
 
 
 def default_policies() -> list[str]:
@@ -165,329 +63,84 @@ def default_policies() -> list[str]:
     return list(BUILTIN) + list(zoo_specs())
 
 
-# ---------------------------------------------------------------------------------- output
+@dataclass
+class RunResult:
+    """What a run did: its records (one per job, in job order) and where its outputs went."""
+
+    records: list[dict[str, Any]]
+    flown: int
+    reused: int
+    outputs: list[Path] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def failed(self) -> int:
+        """Episodes whose policy failed."""
+        return sum(bool(r.get("failed")) for r in self.records)
 
 
-def _fmt(x: float, digits: int = 3) -> str:
-    return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+class _Hold:
+    """Trim hold: the zero action. Flies one step before the workers start, so numba compiles once, here."""
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return np.zeros((len(observation), 2), dtype=np.float32), None
 
 
-def summarize(records: list[dict[str, Any]]) -> dict[tuple[str, str], dict[str, Any]]:
-    """Aggregate per (vehicle, policy).
-
-    ``score``: mean over the scenarios of each scenario's mean score (every scenario weighs the
-    same); ``ci``: its stratified bootstrap CI (:func:`hv_envs.metrics.stratified_bootstrap_ci`:
-    a deterministic scenario's single episode is held fixed); ``episodes``: the number of
-    independent episodes behind it (deterministic scenarios are flown once); ``cvar``: mean of
-    the worst 20 % of episodes; ``departure_rate``; ``degradation``: held-out score over the
-    same policy's nominal score; ``recovery_s``: mean recovery time (s) over the held-out episodes
-    with a mid-flight onset that recovered, ``recovered``: the fraction that did.
-    """
-    groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
-    for r in records:
-        groups[(r["vehicle"], r["policy"])].append(r)
-    out = {}
-    for key, rows in groups.items():
-        # a fixed order (scenario, seed), not the store's: the bootstrap CI must not depend on what flew first
-        rows = sorted(rows, key=lambda r: (r["scenario"], r["seed"]))
-        by_scenario: dict[str, list[float]] = defaultdict(list)
-        for r in rows:
-            by_scenario[r["scenario"]].append(r["score"])
-        families = {}
-        for family in ("nominal", "design", "held_out"):
-            fam = [float(np.mean(v)) for sc, v in by_scenario.items() if SCENARIOS[sc].family == family]
-            families[family] = float(np.mean(fam)) if fam else float("nan")
-        midflight = [r["recovery_time_s"] for r in rows if r["family"] == "held_out" and _midflight(r)]
-        recovered = [t for t in midflight if not math.isnan(t)]
-        out[key] = {
-            "episodes": len(rows),
-            "score": float(np.mean([np.mean(v) for v in by_scenario.values()])),
-            "ci": stratified_bootstrap_ci(list(by_scenario.values())),
-            "cvar": cvar(np.array([r["score"] for r in rows])),
-            "departure_rate": departure_rate(np.array([r["departed"] for r in rows])),
-            "degradation": degradation_ratio(
-                [r["score"] for r in rows if r["family"] == "held_out"],
-                [r["score"] for r in rows if r["family"] == "nominal"],
-            ),
-            "recovery_s": float(np.mean(recovered)) if recovered else float("nan"),
-            "recovered": len(recovered) / len(midflight) if midflight else float("nan"),
-            "effort": float(np.mean([r["effort"] for r in rows])),
-            "saturation": float(np.mean([r["saturation_fraction"] for r in rows])),
-            **families,
-        }
-    return out
+def _warm_up() -> None:
+    fly(_Hold(), "HypersonicSensorFault-v0", {"episode_s": 0.05}, [Episode("nominal", 0)])
 
 
-def _midflight(record: dict[str, Any]) -> bool:
-    """Whether the episode's scenario has a fault that starts after t = 0 (fixed or drawn onset)."""
-    return any(f.onset_s > 0 or f.onset_range_s is not None for f in SCENARIOS[record["scenario"]].faults)
+def _check_user_policies(specs: dict[str, PolicySpec], jobs: list[Job]) -> None:
+    """Try every policy that is neither built in nor in the zoo on its first job's env, before anything flies."""
+    first = {}
+    for job in jobs:
+        first.setdefault(job.policy, job)
+    for name, spec in specs.items():
+        if spec.factory is None and not name.startswith("zoo/") and name in first:
+            job = first[name]
+            check_policy(name, single_env(job.env_id, job.env_kwargs))
 
 
-def _track_table(rows: list[tuple[str, dict[str, Any]]]) -> list[str]:
-    lines = [
-        "| rank | policy | score [95 % CI] (independent episodes) | CVaR 20 % | departures | degradation | "
-        "recovery s (recovered) | nominal | design faults | held-out faults | effort | saturation |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for rank, (policy, s) in enumerate(rows, 1):
-        lines.append(
-            f"| {rank} | `{policy}` | {_fmt(s['score'])} [{_fmt(s['ci'][0])}, {_fmt(s['ci'][1])}] ({s['episodes']}) | "
-            f"{_fmt(s['cvar'])} | {s['departure_rate']:.0%} | {_fmt(s['degradation'], 2)}x | "
-            f"{_fmt(s['recovery_s'], 1)} ({_fmt_fraction(s['recovered'])}) | {_fmt(s['nominal'])} | "
-            f"{_fmt(s['design'])} | {_fmt(s['held_out'])} | {_fmt(s['effort'])} | {_fmt(s['saturation'], 2)} |"
-        )
-    return lines
+def _open_store(store: RecordStore, jobs: list[Job], fresh: bool) -> tuple[dict[str, dict[str, Any]], list[str]]:
+    """The store's usable records (problems reported, set aside, and with ``fresh`` the jobs' records dropped)."""
+    done, problems = store.load()
+    for problem in problems:
+        print(f"store: {problem}: not used, its episode flies again", file=sys.stderr)
+    selected = {j.key for j in jobs}
+    if fresh:
+        done = {k: r for k, r in done.items() if k not in selected}
+    if problems or fresh:
+        try:
+            store.set_aside(problems, done) if problems else store.rewrite(done.values())
+        except OSError as err:
+            if any(j.key not in done for j in jobs):
+                raise ValueError(f"the store {store.path} cannot be rewritten ({err}) and episodes must fly") from None
+    return done, [str(p) for p in problems]
 
 
-def _fmt_fraction(x: float) -> str:
-    return "–" if math.isnan(x) else f"{x:.0%}"
-
-
-def write_markdown(records: list[dict[str, Any]], suite: Suite, path: Path, specs: dict[str, PolicySpec]) -> None:
-    """LEADERBOARD.md: per vehicle, one ranked table per information track, then score per scenario."""
-    summary = summarize(records)
-    lines = [
-        "# hv-ftc-bench leaderboard",
-        "",
-        f"Suite `{suite.name}` version {SUITE_VERSION}: seeds {list(suite.seeds)}; hv-ftc-bench "
-        f"{hv_envs.__version__}. Regenerate with `make leaderboard` (`python -m train.leaderboard --suite "
-        f"{suite.name}`).",
-        "",
-        "Score = mean over the scenarios of the mean over their episodes of (nMAE_h + nMAE_V) / 2, the mean "
-        "absolute TRUE tracking error over the commanded change; a departure counts as "
-        f"{DEPARTURE_SCORE:g} (1000 %), below any flown episode. Lower is better. 95 % CI: stratified "
-        "percentile bootstrap over each scenario's independent episodes (a deterministic scenario, marked "
-        "below, is flown once: its seeds would replay it bit for bit); the number of independent episodes "
-        "behind each CI is in brackets. CVaR: mean of the worst 20 % of episodes (the worst case over the "
-        "draws). Degradation: held-out score / the same policy's nominal score. Recovery: time after a "
-        "mid-flight onset until the true error stays within 5 % of the commanded change (mean over the "
-        "episodes that recovered; the fraction that did in brackets). Held-out scenarios draw the fault size "
-        "in the tier's band, the onset in a window and the command's size and sign per seed. Integrators of "
-        'every policy work on measured errors (the env\'s default `integral="measured"`).',
-        "",
-        "Information tracks are ranked separately, so that no policy is ranked against one that sees more: "
-        + "; ".join(f"**{t}**: {text}" for t, text in TRACKS.items())
-        + ". Scenarios whose faults only corrupt sensors a track does not read are not flown in that track.",
-        "",
-    ]
-    for vehicle in suite.scenarios:
-        vehicle_rows = {p: v for (veh, p), v in summary.items() if veh == vehicle}
-        if not vehicle_rows:
-            continue
-        lines += [f"## {make_vehicle(vehicle).label}", ""]
-        for track in TRACKS:
-            rows = sorted(
-                ((p, v) for p, v in vehicle_rows.items() if specs[p].track == track), key=lambda kv: kv[1]["score"]
-            )
-            if rows:
-                lines += [f"### Track `{track}`: {TRACKS[track]}", "", *_track_table(rows), ""]
-        policies = sorted(vehicle_rows, key=lambda p: (list(TRACKS).index(specs[p].track), vehicle_rows[p]["score"]))
-        lines += [
-            "Score per scenario (departed episodes / episodes in brackets when any; `–`: not flown in this track):",
-            "",
-            "| scenario | tier | episodes | " + " | ".join(f"`{p}` ({specs[p].track})" for p in policies) + " |",
-            "|---|---|---|" + "---|" * len(policies),
-        ]
-        for scenario in suite.scenarios[vehicle]:
-            sc = SCENARIOS[scenario]
-            cells = []
-            for p in policies:
-                sel = [r for r in records if r["vehicle"] == vehicle and r["policy"] == p and r["scenario"] == scenario]
-                if not sel:
-                    cells.append("–")
-                    continue
-                dep = sum(r["departed"] for r in sel)
-                flown = [r["score"] for r in sel if not r["departed"]]
-                text = _fmt(float(np.mean(flown))) if flown else "departed"
-                cells.append(text + (f" ({dep}/{len(sel)})" if dep and flown else ""))
-            episodes = "1 (deterministic)" if not sc.random else str(len(suite.seeds_for(scenario)))
-            lines.append(f"| {scenario} | {sc.severity or ''} | {episodes} | " + " | ".join(cells) + " |")
-        lines.append("")
-    lines += ["## Policies", ""]
-    for name in sorted({r["policy"] for r in records}):
-        lines.append(f"- `{name}` (track `{specs[name].track}`): {specs[name].description}")
-    lines += [
-        "",
-        "Plots: `results/leaderboard/tracking_*.png` (first seed, true h and V against the reference, fault "
-        "onsets dotted) and `results/leaderboard/severity_*.png` (score against the severity tier); per-episode "
-        "records with package version, suite version, env ids, seeds and git revision: "
-        "`results/leaderboard/episodes.{csv,json}`.",
-        "",
-    ]
-    path.write_text("\n".join(lines))
-
-
-def write_records(records: list[dict[str, Any]], directory: Path) -> None:
-    """Per-episode CSV and JSON (traces left out)."""
-    directory.mkdir(parents=True, exist_ok=True)
-    flat = [{k: v for k, v in r.items() if k != "trace"} for r in records]
-    (directory / "episodes.json").write_text(json.dumps(flat, indent=1, sort_keys=True, default=str))
-    keys = sorted({k for r in flat for k in r} - {"key", "env_kwargs"})
-    with (directory / "episodes.csv").open("w", newline="") as handle:
-        writer = csv.DictWriter(
-            handle,
-            fieldnames=["policy", "env_id", "scenario", "seed"]
-            + [k for k in keys if k not in ("policy", "env_id", "scenario", "seed")]
-            + ["env_kwargs"],
-        )
-        writer.writeheader()
-        for r in flat:
-            writer.writerow({**{k: r.get(k) for k in keys}, "env_kwargs": json.dumps(r["env_kwargs"], sort_keys=True)})
-
-
-def _clip_to_view(values: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """Keep a diverging curve from squashing the others: clip at 5x the reference's range."""
-    bound = 5 * (np.max(np.abs(reference)) + 1)
-    return np.clip(values, -bound, bound)
-
-
-def _tracking_plot(sel: list[dict[str, Any]], title: str, path: Path) -> None:
-    """True (solid) and measured (dotted, where a sensor fault makes them differ) h and V per policy."""
-    import matplotlib.pyplot as plt
-    from matplotlib.lines import Line2D
-
-    from hv_envs.rendering import FAULT_ONSET_COLOR
-
-    fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True, layout="constrained")
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    handles = [Line2D([], [], color="k", ls="--", lw=1, label="reference")]
-    onsets: set[float] = set()
-    any_measured = any_departed = False
-    longest = max(sel, key=lambda r: len(r["trace"]["t"]))["trace"]  # a departed flight cuts its reference short
-    for j, ax in enumerate(axes):
-        ax.plot(longest["t"], np.array(longest["y_ref"])[:, j], "k--", lw=1)
-    for i, r in enumerate(sorted(sel, key=lambda r: r["policy"])):
-        tr, color = r["trace"], colors[i % len(colors)]
-        t, y, ref = np.array(tr["t"]), np.array(tr["y"]), np.array(tr["y_ref"])
-        measured = np.array(tr.get("y_measured", tr["y"]))
-        for j, ax in enumerate(axes):
-            ax.plot(t, _clip_to_view(y[:, j], ref[:, j]), color=color, lw=1.1)
-            if not np.allclose(measured[:, j], y[:, j]):
-                ax.plot(t, _clip_to_view(measured[:, j], ref[:, j]), color=color, lw=0.9, ls=":")
-                any_measured = True
-            if r["departed"]:
-                ax.plot(t[-1], _clip_to_view(y[-1:, j], ref[:, j])[0], "x", color=color, ms=8, mew=2)
-                any_departed = True
-        label = textwrap.fill(r["policy"] + (" (departed)" if r["departed"] else ""), 40)  # a .zip path is long
-        handles.append(Line2D([], [], color=color, lw=1.1, label=label))
-        onsets.update(tr["fault_onsets"])
-    for onset in sorted(onsets):
-        for ax in axes:
-            ax.axvline(onset, color=FAULT_ONSET_COLOR, ls=":", lw=1.2)
-    if any_measured:
-        handles.append(Line2D([], [], color="0.3", ls=":", lw=0.9, label="measured by the sensors (dotted)"))
-    if any_departed:
-        handles.append(Line2D([], [], color="0.3", ls="", marker="x", mew=2, label="departure (end of flight)"))
-    if onsets:
-        when = ", ".join(f"{o:g}" for o in sorted(onsets))
-        handles.append(Line2D([], [], color=FAULT_ONSET_COLOR, ls=":", lw=1.2, label=f"fault onset (t = {when} s)"))
-    axes[0].set_ylabel("Δh from trim (ft)")
-    axes[1].set_ylabel("ΔV from trim (ft/s)")
-    axes[1].set_xlabel("time (s)")
-    fig.suptitle(title, fontsize=10)
-    fig.legend(handles=handles, loc="outside right upper", fontsize=7)  # beside the axes, never on the data
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-
-
-def _severity_plot(records: list[dict[str, Any]], vehicle: str, bases: list[str], path: Path) -> None:
-    """Mean score per severity tier; a departure scores DEPARTURE_SCORE, drawn as a line."""
-    import matplotlib.pyplot as plt
-
-    tiers = ("easy", "medium", "hard")
-    fig, axes = plt.subplots(1, len(bases), figsize=(4 * len(bases) + 2, 3.6), squeeze=False, layout="constrained")
-    for ax, base in zip(axes[0], bases, strict=True):
-        for policy in sorted({r["policy"] for r in records if r["vehicle"] == vehicle}):
-            means = []
-            for tier in tiers:
-                sc = [
-                    r["score"]
-                    for r in records
-                    if r["vehicle"] == vehicle and r["policy"] == policy and r["scenario"] == f"{base}_{tier}"
-                ]
-                means.append(np.mean(sc) if sc else np.nan)
-            ax.plot(tiers, means, marker="o", label=textwrap.fill(policy, 40))
-        ax.axhline(DEPARTURE_SCORE, color="k", ls="--", lw=0.8, label=f"departure (score {DEPARTURE_SCORE:g})")
-        ax.set_yscale("log")
-        ax.set_title(base, fontsize=9)
-        ax.set_xlabel("fault severity tier")
-        ax.set_ylabel(f"mean score (log; lower is better, {DEPARTURE_SCORE:g} = departure)", fontsize=8)
-    handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside right upper", fontsize=7)
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-
-
-def write_plots(records: list[dict[str, Any]], suite: Suite, directory: Path) -> list[Path]:
-    """Tracking responses (seed = the suite's first) and score against severity tier."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-
-    written = []
-    first_seed = suite.seeds[0]
-    for vehicle, scenarios in suite.scenarios.items():
-        for scenario in scenarios:
-            sel = [
-                r
-                for r in records
-                if r["vehicle"] == vehicle and r["scenario"] == scenario and r["seed"] == first_seed and "trace" in r
-            ]
-            if not sel:
-                continue
-            path = directory / f"tracking_{vehicle}_{scenario}.png"
-            _tracking_plot(sel, f"{vehicle}: {scenario} (seed {first_seed})", path)
-            written.append(path)
-        tiers = ("easy", "medium", "hard")
-        bases = sorted({SCENARIOS[s].name.rsplit("_", 1)[0] for s in scenarios if SCENARIOS[s].severity})
-        bases = [b for b in bases if all(f"{b}_{t}" in scenarios for t in tiers)]
-        if not bases:
-            continue
-        path = directory / f"severity_{vehicle}.png"
-        _severity_plot(records, vehicle, bases, path)
-        written.append(path)
-    return written
-
-
-# ---------------------------------------------------------------------------------- main
-
-
-def _load_done(path: Path) -> dict[str, dict[str, Any]]:
-    """The records of a JSONL store, by key; a line cut by a crash mid-write is skipped."""
-    done = {}
-    if path.is_file():
-        for line in path.read_text().splitlines():
-            if line.strip():
-                try:
-                    record = json.loads(line)
-                except json.JSONDecodeError:  # a line cut by a crash: its episode is flown again
-                    continue
-                done[record["key"]] = record
-    return done
-
-
-def repair_store(path: Path) -> int:
-    """Make a JSONL store safe to append to: drop a torn last line; return the number of bytes dropped.
-
-    A crash mid-write leaves the last line without its newline; the next run's first record
-    would then be written onto it, and both would be lost. The torn line's episode is flown
-    again on resume.
-    """
-    if not path.is_file():
+def _fly(jobs: list[Job], store: RecordStore, done: dict[str, dict[str, Any]], executor: str,
+         workers: int | None, progress: bool, trace_seed: int) -> int:  # fmt: skip
+    """Fly the jobs not in ``done`` (grouped), appending each record to the store; returns how many flew."""
+    todo = [j for j in jobs if j.key not in done]
+    if not todo:
         return 0
-    data = path.read_bytes()
-    if not data or data.endswith(b"\n"):
-        return 0
-    keep = data.rfind(b"\n") + 1  # 0 if the store is one torn line
-    with path.open("r+b") as handle:
-        handle.truncate(keep)
-    return len(data) - keep
+    _warm_up()
+    bar = None
+    if progress:
+        from tqdm import tqdm
 
-
-def _append_record(handle: Any, record: dict[str, Any]) -> None:
-    """One record, one line, flushed at once (what a crash can cut is only this line)."""
-    handle.write(json.dumps(record, sort_keys=True, default=str) + "\n")
-    handle.flush()
+        bar = tqdm(total=len(todo), unit="episode", desc="leaderboard", smoothing=0.1, file=sys.stderr)
+    groups = group_jobs(todo, TRACE_EVERY, trace_seed)
+    try:
+        for _, records in run_units(fly_group, groups, executor, workers):
+            for record in records:
+                done[record["key"]] = store.append(record)
+            if bar is not None:
+                bar.update(len(records))
+    finally:
+        if bar is not None:
+            bar.close()
+    return len(todo)
 
 
 def run(
@@ -501,83 +154,80 @@ def run(
     progress: bool = True,
     max_jobs: int | None = None,
     state_dir: Path | None = None,
-) -> list[dict[str, Any]]:
-    """Run (or resume) a suite and write every output; return the records.
+    filters: Filters = ALL,
+) -> RunResult:
+    """Run (or resume) a suite and write every output.
 
-    Outputs go to ``LEADERBOARD.md`` and ``results/leaderboard/`` for the default suite, and
-    to ``LEADERBOARD_<suite>.md`` and ``results/leaderboard_<suite>/`` otherwise. A run on a
-    subset of the policies (``--policy X``) writes its own table and records under
-    ``results/leaderboard[_<suite>]/partial/<policies>/`` and never touches the committed
-    LEADERBOARD.md (unless ``out_dir`` / ``markdown`` say otherwise). The incremental store is
-    ``runs/leaderboard/<suite>/episodes.jsonl`` (or ``state_dir``); its records are keyed by the
-    policy's content and the env configuration (:attr:`train.eval.runner.Job.key`), so a changed
-    policy re-flies and an unchanged one reuses its episodes (the count is printed).
-    ``max_jobs`` stops after that many new episodes (used to test interruption).
+    Outputs go to ``LEADERBOARD.md`` and ``results/leaderboard/`` for the default suite, and to
+    ``LEADERBOARD_<suite>.md`` and ``results/leaderboard_<suite>/`` otherwise. A run on a subset
+    (of the policies, or through ``filters``) writes its own table and records under
+    ``results/leaderboard[_<suite>]/partial/<selection>/`` and never touches the committed
+    LEADERBOARD.md (unless ``out_dir`` / ``markdown`` say otherwise). The store is
+    ``runs/leaderboard/<suite>/episodes.jsonl`` (or in ``state_dir``); its records are keyed by
+    everything that makes them (:class:`~train.leaderboard.jobs.Job`), so a changed policy or env
+    re-flies and an unchanged one reuses its episodes. ``max_jobs`` stops after that many new
+    episodes (used to test interruption); a run that has not flown every job writes no outputs.
     """
     if suite_name not in SUITES:
         raise ValueError(f"suite={suite_name!r} is unknown; allowed: {sorted(SUITES)}")
     suite = SUITES[suite_name]
     policies = policies or default_policies()
     specs = {name: policy_spec(name) for name in policies}
-    jobs = build_jobs(suite, policies)
-    state_dir = state_dir or ROOT / "runs" / "leaderboard" / suite_name
-    state_dir.mkdir(parents=True, exist_ok=True)
-    store = state_dir / "episodes.jsonl"
-    if fresh and store.exists():
-        store.unlink()
-    repair_store(store)
-    done = _load_done(store)
-    todo = [j for j in jobs if j.key not in done]
-    if progress:
-        print(f"leaderboard[{suite_name}]: {len(jobs) - len(todo)} of {len(jobs)} episodes reused from {store}")
-    if max_jobs is not None:
-        todo = todo[:max_jobs]
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(
-            total=len(jobs),
-            initial=len(jobs) - len([j for j in jobs if j.key not in done]),
-            unit="episode",
-            desc=f"leaderboard[{suite_name}]",
+    jobs = build_jobs(suite, specs.values(), filters)
+    if not jobs:
+        raise ValueError(f"nothing to fly: {filters} leaves no episode of {policies} in suite {suite_name!r}")
+    _check_user_policies(specs, jobs)
+    store = RecordStore((state_dir or ROOT / "runs" / "leaderboard" / suite_name) / "episodes.jsonl", RECORD_FIELDS)
+    with store.locked():
+        done, problems = _open_store(store, jobs, fresh)
+        reused = sum(j.key in done for j in jobs)
+        if progress:
+            print(f"leaderboard[{suite_name}]: {reused} of {len(jobs)} episodes reused from {store.path}")
+        limited = (
+            jobs
+            if max_jobs is None
+            else [j for j in jobs if j.key in done] + [j for j in jobs if j.key not in done][:max_jobs]
         )
-
-    with store.open("a") as handle:
-
-        def on_record(record: dict[str, Any]) -> None:
-            _append_record(handle, record)
-            done[record["key"]] = record
-            if bar is not None:
-                bar.update(1)
-
-        evaluate(todo, executor=executor, workers=workers, trace_every=10, on_record=on_record)
-    if bar is not None:
-        bar.close()
+        flown = _fly(limited, store, done, executor, workers, progress, suite.seeds[0])
     # a record is the episode of its content; the job names the policy it is shown under
-    found = [j for j in jobs if j.key in done]
-    records = sorted(
-        ({**done[j.key], "policy": j.policy, "suite": suite_name, "suite_version": SUITE_VERSION} for j in found),
-        key=lambda r: (r["key"], r["policy"]),
-    )
+    records = [{**done[j.key], "policy": j.policy, "suite": suite_name} for j in jobs if j.key in done]
+    result = RunResult(records, flown, reused, problems=problems)
     if len(records) < len(jobs):
-        return records  # interrupted on purpose (max_jobs): outputs are written by the run that completes
-    suffix = "" if suite_name == "default" else f"_{suite_name}"
+        return result  # interrupted on purpose (max_jobs): outputs are written by the run that completes
+    full = set(policies) == set(default_policies()) and filters == ALL
+    result.outputs = _write_outputs(records, suite, specs, out_dir, markdown, full, policies, filters)
+    return result
+
+
+def _write_outputs(records: list[dict[str, Any]], suite: Any, specs: dict[str, PolicySpec], out_dir: Path | None,
+                   markdown: Path | None, full: bool, policies: list[str], filters: Filters) -> list[Path]:  # fmt: skip
+    suffix = "" if suite.name == "default" else f"_{suite.name}"
     default_out = ROOT / "results" / f"leaderboard{suffix}"
     default_markdown = ROOT / f"LEADERBOARD{suffix}.md"
-    if set(policies) != set(default_policies()):
-        default_out = default_out / "partial" / _slug(policies)
+    if not full:
+        default_out = default_out / "partial" / _slug(policies, filters)
         default_markdown = default_out / "LEADERBOARD.md"
     out_dir = out_dir or default_out
     out_dir.mkdir(parents=True, exist_ok=True)
-    write_records(records, out_dir)
-    write_plots(records, suite, out_dir)
-    write_markdown(records, suite, markdown or default_markdown, specs)
-    return records
+    markdown = markdown or default_markdown
+    paths = write_records(records, out_dir)
+    paths += write_plots(records, suite, specs, out_dir)
+    write_markdown(records, suite, markdown, specs)
+    return [markdown, *paths]
+
+
+def _slug(policies: list[str], filters: Filters) -> str:
+    """A directory name for a selection: readable, and unique by a hash of the exact selection."""
+    readable = "+".join("".join(c if c.isalnum() or c in "-_" else "-" for c in p) for p in sorted(policies))
+    text = json.dumps([sorted(policies), repr(filters)])
+    return f"{readable[:60]}-{hashlib.sha256(text.encode()).hexdigest()[:8]}"
+
+
+# ---------------------------------------------------------------------------------- command line
 
 
 def _worker_count(text: str) -> int:
-    """``--workers``: an integer >= 1 (the rule of :func:`train.eval.runner.evaluate`, checked at parse time)."""
+    """``--workers``: an integer >= 1 (the rule of :func:`train.eval.executors.run_units`, checked at parse time)."""
     try:
         workers = int(text)
     except ValueError:
@@ -585,6 +235,26 @@ def _worker_count(text: str) -> int:
     if workers is None or workers < 1:
         raise argparse.ArgumentTypeError(f"workers={text!r} is not allowed; allowed: an integer >= 1")
     return workers
+
+
+def _seeds(text: str) -> tuple[int, ...]:
+    """``--seeds``: ``0-4``, ``1,3,5`` or a mix (``0-2,7``)."""
+    out: list[int] = []
+    try:
+        for part in text.split(","):
+            lo, _, hi = part.partition("-")
+            out += list(range(int(lo), int(hi) + 1)) if hi else [int(lo)]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"seeds={text!r} is not allowed; allowed: e.g. 0-4 or 0,3,7") from None
+    return tuple(out)
+
+
+def _scenario(text: str) -> str:
+    if text not in SCENARIOS and text not in SCENARIO_FAMILIES:
+        raise argparse.ArgumentTypeError(
+            f"scenario={text!r} is neither a scenario nor a family; families: {list(SCENARIO_FAMILIES)}"
+        )
+    return text
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -599,17 +269,21 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--policy",
         action="append",
-        help="policy to evaluate, repeatable: a built-in or zoo/<name>, module:factory, a SB3 model .zip "
-        "(WARNING: a .zip is unpickled and can run code; load only files you trust), or 'all' for every built-in "
-        "and zoo agent next to the others (default: all built-ins and zoo agents)",
+        help="policy to evaluate, repeatable: a built-in or zoo/<name>, module:factory (on sys.path), "
+        "path/to/file.py:factory, a SB3 model .zip (WARNING: a .zip is unpickled and can run code; load only files "
+        "you trust), an ARS .npz, or 'all' for every built-in and zoo agent next to the others (default: all)",
     )
-    parser.add_argument(
-        "--executor", default="local", choices=["local", "ray", "serial"], help="where episodes run (default: local)"
-    )
+    parser.add_argument("--vehicle", action="append", choices=["crm_rigid", "crm_flexible"],
+                        help="fly only this vehicle (repeatable)")  # fmt: skip
+    parser.add_argument("--track", action="append", choices=sorted(TRACKS), help="fly only this track (repeatable)")
+    parser.add_argument("--scenario", action="append", type=_scenario, metavar="SCENARIO|FAMILY",
+                        help="fly only this scenario, or every scenario of this family (repeatable)")  # fmt: skip
+    parser.add_argument("--seeds", type=_seeds, default=None, help="fly only these seeds, e.g. 0-4 or 0,3,7")
+    parser.add_argument("--executor", default="local", choices=list(EXECUTORS), help="where groups run (default local)")
     parser.add_argument(
         "--workers", type=_worker_count, default=None, help="local worker processes, >= 1 (default: the number of CPUs)"
     )
-    parser.add_argument("--fresh", action="store_true", help="ignore episodes recorded by an earlier run")
+    parser.add_argument("--fresh", action="store_true", help="re-fly the selected episodes (the store keeps the rest)")
     parser.add_argument(
         "--out-dir",
         type=Path,
@@ -628,37 +302,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _slug(policies: list[str]) -> str:
-    """A directory name for a subset of policies: readable, and unique by a hash of the exact list."""
-    readable = "+".join("".join(c if c.isalnum() or c in "-_" else "-" for c in p) for p in sorted(policies))
-    digest = hashlib.sha256("\n".join(sorted(policies)).encode()).hexdigest()[:8]
-    return f"{readable[:60]}-{digest}"
-
-
 def main(argv: list[str] | None = None) -> None:
-    """Command-line entry point."""
+    """Command-line entry point: a bad name or option is one line on stderr and exit status 2."""
     args = build_parser().parse_args(argv)
     started = time.perf_counter()
     policies = args.policy
     if policies:
         policies = list(dict.fromkeys(default_policies() + policies)) if "all" in policies else policies
         policies = [p for p in policies if p != "all"]
+    filters = Filters(
+        tuple(args.vehicle) if args.vehicle else None,
+        tuple(args.track) if args.track else None,
+        tuple(args.scenario) if args.scenario else None,
+        args.seeds,
+    )
     try:
-        records = run(
-            args.suite,
-            policies,
-            args.executor,
-            args.workers,
-            args.fresh,
-            args.out_dir,
-            args.markdown,
-            state_dir=args.state_dir,
-        )
+        result = run(args.suite, policies, args.executor, args.workers, args.fresh, args.out_dir, args.markdown,
+                     state_dir=args.state_dir, filters=filters)  # fmt: skip
     except KeyboardInterrupt:
         print("interrupted: every finished episode is in the store; run the same command again to finish")
         raise SystemExit(130) from None
-    print(f"{len(records)} episodes, wall time {time.perf_counter() - started:.1f} s")
-
-
-if __name__ == "__main__":
-    main()
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
+    wall = time.perf_counter() - started
+    print(f"{len(result.records)} episodes ({result.flown} flown, {result.reused} reused, {result.failed} failed), "
+          f"wall time {wall:.1f} s; git revision {git_revision()}, suite version {SUITE_VERSION}")  # fmt: skip
+    for path in result.outputs:
+        print(f"wrote {path}")

@@ -25,33 +25,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.stats import trim_mean
 
-__all__ = ["evaluate_runs", "iqm", "iqm_ci", "report", "ship", "shipped_run"]
+import hv_envs
+from train import ZOO_DIR
+from train.eval.scoring import family_means, iqm, iqm_ci, scenario_means
+from train.leaderboard.jobs import Job, evaluate
+from train.leaderboard.registry import BUILTIN, policy_content_hash, policy_spec
+from train.leaderboard.suite import SUITE_VERSION, SUITES, build_jobs
 
-#: Each id's own design-fault scenario (its gym.make default).
-DESIGN_SCENARIO = {
-    "HypersonicSensorFault-v0": "seed000_sensor_gain",
-    "HypersonicActuatorFault-v0": "seed001_actuator_gain",
-    "FlexibleHypersonicSensorFault-v0": "seed001_sensor_gain",
-    "FlexibleHypersonicActuatorFault-v0": "seed001_actuator_gain",
-}
-
-
-def iqm(values: np.ndarray) -> float:
-    """Interquartile mean (``scipy.stats.trim_mean`` cutting 25 % each side; the mean for < 4 values)."""
-    return float(trim_mean(np.asarray(values, dtype=float), 0.25))
-
-
-def iqm_ci(values: np.ndarray, level: float = 0.95, n_resamples: int = 2000, seed: int = 0) -> tuple[float, float]:
-    """Percentile bootstrap CI of the IQM over ``values`` (one per seed), fixed resampling seed."""
-    values = np.asarray(values, dtype=float)
-    if len(values) < 2:
-        return (float(values[0]), float(values[0])) if len(values) else (float("nan"), float("nan"))
-    rng = np.random.default_rng(seed)
-    stats = [iqm(rng.choice(values, size=len(values), replace=True)) for _ in range(n_resamples)]
-    alpha = (1 - level) / 2
-    return float(np.quantile(stats, alpha)), float(np.quantile(stats, 1 - alpha))
+__all__ = ["evaluate_runs", "report", "ship", "shipped_run"]
 
 
 def validation_rows(run: Path) -> list[dict[str, float]]:
@@ -89,19 +71,17 @@ def evaluate_runs(
 
     ``scenarios``: only these scenarios of the suite (the ablation table flies nominal and the design one).
     """
-    from train.eval.runner import Job, evaluate
-    from train.leaderboard.main import SUITES, build_jobs
-
     out: dict[str, list[dict[str, Any]]] = {}
     first = None
     for run in runs:
-        jobs = build_jobs(SUITES["default"], [selected_policy(run)])
+        jobs = build_jobs(SUITES["default"], [policy_spec(selected_policy(run))])
         jobs = [j for j in jobs if scenarios is None or j.scenario in scenarios]
         first = first or jobs
-        out[str(run)] = list(evaluate(jobs, workers=workers))
+        out[str(run)] = evaluate(jobs, workers=workers)
     env_id = json.loads((runs[0] / "config.json").read_text())["args"]["env"]
-    lqr_jobs = [Job("lqr_integral", env_id, j.scenario, j.seed, {"observation": "full"}) for j in first]
-    out["lqr_integral"] = list(evaluate(lqr_jobs, workers=workers))
+    lqr = BUILTIN["lqr_integral"]
+    lqr_jobs = [Job(lqr.name, env_id, j.scenario, j.seed, dict(lqr.env_kwargs), SUITE_VERSION) for j in first]
+    out["lqr_integral"] = evaluate(lqr_jobs, workers=workers)
     return out
 
 
@@ -109,23 +89,17 @@ def _covered(scenario: str, env_id: str) -> bool:
     """Whether the training distribution covers a held-out scenario's faults (gain faults of the id's target)."""
     from hv_envs.faults import SCENARIOS
 
-    target = "actuator" if "Actuator" in env_id else "sensor"
+    target = hv_envs.ENV_IDS[env_id].target
     faults = SCENARIOS[scenario].faults
     return bool(faults) and all(f.kind == "gain" and f.target == target for f in faults)
 
 
 def _summary(records: list[dict[str, Any]], env_id: str) -> dict[str, float]:
     """Score per family (the leaderboard's mean of scenario means), the id's design scenario, departures."""
-    by_scenario: dict[str, list[dict[str, Any]]] = {}
-    for r in records:
-        by_scenario.setdefault(r["scenario"], []).append(r)
-    means = {s: float(np.mean([r["score"] for r in rows])) for s, rows in by_scenario.items()}
+    means = scenario_means(records)
     families = {r["scenario"]: r["family"] for r in records}
-    out = {"score": float(np.mean(list(means.values())))}
-    for family in ("nominal", "design", "held_out"):
-        chosen = [m for s, m in means.items() if families[s] == family]
-        out[family] = float(np.mean(chosen)) if chosen else float("nan")
-    out["design_scenario"] = means.get(DESIGN_SCENARIO[env_id], float("nan"))
+    out = {"score": float(np.mean(list(means.values()))), **family_means(records)}
+    out["design_scenario"] = means.get(hv_envs.ENV_IDS[env_id].scenario, float("nan"))
     covered = [m for sc, m in means.items() if families[sc] == "held_out" and _covered(sc, env_id)]
     out["held_out_covered"] = float(np.mean(covered)) if covered else float("nan")
     out["departures"] = float(np.mean([r["departed"] for r in records]))
@@ -198,8 +172,6 @@ def _saved_or_evaluated(runs: list[Path], saved: Path, workers: int) -> dict[str
     Keyed by each run's selected policy's content (weights and the code it runs), so a retrained
     run of the same name is flown again.
     """
-    from train.leaderboard.registry import policy_content_hash
-
     policies = {str(run): policy_content_hash(selected_policy(run)) for run in runs}
     data = json.loads(saved.read_text()) if saved.is_file() else {}
     if data.get("policies") == policies:
@@ -211,8 +183,6 @@ def _saved_or_evaluated(runs: list[Path], saved: Path, workers: int) -> dict[str
 
 def ship(runs: list[Path], name: str, workers: int = 1) -> Path:
     """Copy the shipped seed's selected checkpoint into ``train/zoo/<name>``; write its card and curves."""
-    from train.leaderboard.registry import ZOO_DIR
-
     shipped = shipped_run(runs)
     config = json.loads((shipped / "config.json").read_text())
     records = _saved_or_evaluated(runs, runs[0].parent / f"{name}_test_records.json", workers)
@@ -235,14 +205,10 @@ def ship(runs: list[Path], name: str, workers: int = 1) -> Path:
 
     kind += f" {OBSERVER_FEATURES}" if observes_dead_reckoning(config) else ""
     training = config.get("method") or "reward 'tracking'"
-    import gymnasium as gym
-
-    import hv_envs  # noqa: F401
-
     card = {
         "algo": algo,
         "env_id": env_id,
-        "vehicle": gym.make(env_id).unwrapped.vehicle.name,
+        "vehicle": hv_envs.ENV_IDS[env_id].vehicle,
         "env_kwargs": config["env_kwargs"],
         "residual": residual,
         "law": config.get("law"),
@@ -272,8 +238,6 @@ _ALGO_SOURCE = {
 
 def rewrite_card(name: str) -> Path:
     """Rewrite a shipped agent's ``README.md`` from its ``card.json`` (no flight)."""
-    from train.leaderboard.registry import ZOO_DIR
-
     card = json.loads((ZOO_DIR / name / "card.json").read_text())
     runs = [Path(r) for r in card["summary"]["seeds"]]
     (ZOO_DIR / name / "README.md").write_text(_card_markdown(name, card, runs))
@@ -377,7 +341,7 @@ def ablation_table(runs: list[Path], workers: int = 1) -> str:
     for run in runs:
         config = json.loads((run / "config.json").read_text())
         env_id = config["args"]["env"]
-        records = evaluate_runs([run], workers, ("nominal", DESIGN_SCENARIO[env_id]))
+        records = evaluate_runs([run], workers, ("nominal", hv_envs.ENV_IDS[env_id].scenario))
         summary = _summary(records[str(run)], env_id)
         lqr_rows[env_id] = _summary(records["lqr_integral"], env_id)
         reward, obs, algo = _cell(config)
@@ -398,8 +362,6 @@ def ablation_table(runs: list[Path], workers: int = 1) -> str:
 
 def zoo_summary() -> str:
     """Markdown: every zoo agent's shipped seed and IQM against ``lqr_integral``, per id (from the cards)."""
-    from train.leaderboard.registry import ZOO_DIR
-
     lines = [
         "| id | agent | nominal (lqr) | design scenario (lqr) | held-out (lqr) | held-out covered by training (lqr) | "
         "ratio shipped: nominal / design / held-out / covered | ratio IQM over seeds: the same | departures (lqr) | "

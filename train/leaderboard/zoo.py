@@ -4,10 +4,9 @@
     python -m train.leaderboard.zoo card ppo_rigid_sensor [--from-leaderboard runs/leaderboard/default/episodes.jsonl]
 
 The card's evaluation flies the agent on every scenario of the leaderboard's default suite for
-its vehicle (10 seeds on the nominal scenario, 3 elsewhere) through the same evaluator as the
-leaderboard. ``--from-leaderboard`` takes the episodes a leaderboard run already recorded for
-the agent (same jobs, same keys) and flies only the rest; use it right after a ``--fresh``
-leaderboard run, since records are keyed by the agent's name, not by its weights.
+its vehicle through the same evaluator as the leaderboard. ``--from-leaderboard`` takes the
+episodes a leaderboard store already holds for the agent (same jobs, same keys: the agent's
+content, not its name) and flies only the rest.
 """
 
 from __future__ import annotations
@@ -22,7 +21,11 @@ from typing import Any
 
 import numpy as np
 
-from train.leaderboard.registry import ZOO_DIR
+from train import ZOO_DIR
+from train.eval.store import RecordStore
+from train.leaderboard.jobs import evaluate
+from train.leaderboard.registry import policy_spec
+from train.leaderboard.suite import SUITES, build_jobs
 
 __all__ = ["add", "write_card"]
 
@@ -121,7 +124,7 @@ def _add_rl_zoo_run(run_dir: Path, name: str, card: bool) -> Path:
     The zoo entry gets the same files as one of ours: ``config.json`` (rebuilt from the yml
     files), ``obs_normalization.json`` (from ``vecnormalize.pkl``), the model and the card.
     """
-    from train.leaderboard.registry import _read_yaml, read_agent_run
+    from train.agents.loading import read_agent_run, read_yaml
 
     models = sorted(run_dir.glob("*.zip"), key=lambda p: (p.name == "best_model.zip", p.name))
     params = [d for d in sorted(run_dir.iterdir()) if d.is_dir() and (d / "args.yml").is_file()]
@@ -132,12 +135,12 @@ def _add_rl_zoo_run(run_dir: Path, name: str, card: bool) -> Path:
         )
     model = run_dir / f"{params[0].name}.zip" if (run_dir / f"{params[0].name}.zip").is_file() else models[0]
     run = read_agent_run(model)
-    args = _read_yaml(params[0] / "args.yml")
+    args = read_yaml(params[0] / "args.yml")
     with zipfile.ZipFile(model) as archive:
         steps = json.loads(archive.read("data").decode()).get("num_timesteps")
     config = {
         "args": {"algo": run.algo, "env": run.env_id, "seed": args.get("seed"), "resume": False},
-        "hyperparams": _read_yaml(params[0] / "config.yml"),
+        "hyperparams": read_yaml(params[0] / "config.yml"),
         "env_kwargs": run.env_kwargs,
         "num_timesteps": steps,
         "source": f"rl-zoo3 run {run_dir.resolve()}",
@@ -203,18 +206,10 @@ def write_card(name: str, from_leaderboard: Path | None = None) -> Path:
     ``from_leaderboard``: a leaderboard store (``episodes.jsonl``) whose records for these jobs
     are reused; only the missing episodes are flown.
     """
-    from train.eval.runner import evaluate
-    from train.leaderboard.main import SUITES, _load_done, build_jobs
-
     target = ZOO_DIR / name
     card = json.loads((target / "card.json").read_text())
-    suite = SUITES["default"]
-    policy = f"zoo/{name}"
-    jobs = [j for j in build_jobs(suite, [policy]) if j.scenario != "nominal"]
-    from train.eval.runner import Job
-
-    jobs += [Job(policy, card["env_id"], "nominal", s, dict(card["env_kwargs"])) for s in range(10)]
-    known = _load_done(from_leaderboard) if from_leaderboard else {}
+    jobs = build_jobs(SUITES["default"], [policy_spec(f"zoo/{name}")])
+    known = RecordStore(from_leaderboard).load()[0] if from_leaderboard else {}
     records = [known[j.key] for j in jobs if j.key in known]
     records += evaluate([j for j in jobs if j.key not in known], workers=2)
     by_family: dict[str, list[dict[str, Any]]] = {}
@@ -239,8 +234,8 @@ def write_card(name: str, from_leaderboard: Path | None = None) -> Path:
         "",
         "## Evaluation (same evaluator and metrics as the leaderboard)",
         "",
-        f"Nominal scenario, 10 seeds: departures {sum(r['departed'] for r in nominal)}/10, nMAE h "
-        f"{np.mean([r['nmae_h'] for r in nominal]):.3f}, nMAE V {np.mean([r['nmae_V'] for r in nominal]):.3f}.",
+        f"Nominal scenario (deterministic: one episode): departed {bool(sum(r['departed'] for r in nominal))}, "
+        f"nMAE h {np.mean([r['nmae_h'] for r in nominal]):.3f}, nMAE V {np.mean([r['nmae_V'] for r in nominal]):.3f}.",
         "",
         "| family | episodes | mean score | departure rate |",
         "|---|---|---|---|",

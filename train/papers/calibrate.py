@@ -33,6 +33,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+import hv_envs
 from baselines.lqr import LQRIntegralPolicy
 from baselines.policy import ClassicalPolicy
 from hv_envs.faults import SCENARIOS, FaultSpec, Scenario
@@ -44,7 +45,7 @@ __all__ = ["AWARE", "TIER_RATIO", "calibrate", "held_out_scenarios", "main"]
 #: Smallest ratio of the reference's score under the fault to its fault-free score, per tier.
 TIER_RATIO = {"easy": 1.2, "medium": 2.0, "hard": 5.0}
 
-VEHICLE_ENV = {"crm_rigid": "HypersonicSensorFault-v0", "crm_flexible": "FlexibleHypersonicSensorFault-v0"}
+VEHICLE_ENV = {v: hv_envs.env_id_for(v, "sensor") for v in ("crm_rigid", "crm_flexible")}
 
 
 def held_out_scenarios() -> list[str]:

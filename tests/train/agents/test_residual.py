@@ -120,8 +120,8 @@ def test_recurrent_ppo_trains_and_flies_through_the_zoo_loader(tmp_path, monkeyp
     model, norm = agent.model, agent.normalize(obs)
     expected_first, state = model.predict(norm, state=None, episode_start=np.array([True]), deterministic=True)
     expected_second, _ = model.predict(norm, state=state, episode_start=np.array([False]), deterministic=True)
-    np.testing.assert_array_equal(first, expected_first)
-    np.testing.assert_array_equal(second, expected_second)
+    np.testing.assert_allclose(first, expected_first, atol=2e-6)  # the loader's numpy actor: float32 rounding
+    np.testing.assert_allclose(second, expected_second, atol=2e-6)
     assert not np.array_equal(second, first)  # the carried state changes the action: the test can tell
     np.testing.assert_array_equal(again, first)  # and a start resets it
 

@@ -1,123 +1,108 @@
-"""The evaluation runner and the leaderboard on tiny suites."""
+"""The batched evaluator: the same records as single envs, row independence, failures as results."""
 
-import json
+import math
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import hv_envs  # noqa: F401
-from train.eval.runner import Job, evaluate, run_job
-from train.leaderboard import main as leaderboard
+from hv_envs.metrics import DEPARTURE_SCORE, METRIC_KEYS, episode_metrics
+from tests.utils import single_env_metrics
+from train.eval.runner import Episode, fly, run_episode, single_env
 from train.leaderboard.registry import build_policy, policy_spec
 
-STABLE_KEYS = ("wall_s", "git_revision")
+#: Policies of every kind: the classical built-ins of both tracks and a zoo agent of each kind.
+POLICIES = [
+    ("lqr_integral", "HypersonicActuatorFault-v0"),
+    ("lqr_dead_reckoning", "HypersonicSensorFault-v0"),
+    ("active_sensor_gain_lqr", "FlexibleHypersonicSensorFault-v0"),
+    ("robust_state_feedback", "FlexibleHypersonicActuatorFault-v0"),
+    ("observer_nominal", "HypersonicSensorFault-v0"),
+    ("zoo/ppo_rigid_actuator", "HypersonicActuatorFault-v0"),
+    ("zoo/ars_residual_rigid_actuator", "HypersonicActuatorFault-v0"),
+    ("zoo/ars_linear_dr_flexible_sensor", "FlexibleHypersonicSensorFault-v0"),
+    ("zoo/recurrent_residual_rigid_sensor", "HypersonicSensorFault-v0"),
+]
+#: A deterministic scenario, two randomized ones (a mid-flight fault, sensor noise), three seeds.
+SCENARIOS = ("nominal", "sensor_bias_h_medium", "sensor_noise_V_medium")
+EPISODES = [Episode(s, seed) for s in SCENARIOS for seed in (0, 1, 2)]
+SHORT = {"episode_s": 30.0}
 
 
-def strip(records):
-    """Records without run-dependent fields, as JSON text (so that NaN compares equal to NaN)."""
-    return json.dumps([{k: v for k, v in r.items() if k not in STABLE_KEYS} for r in records], sort_keys=True)
+def _same(a, b):
+    return a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
 
 
-def test_runner_with_a_classical_policy_is_reproducible():
-    jobs = [Job("lqr_integral", "HypersonicSensorFault-v0", "nominal", s, {"observation": "full"}) for s in (0, 1)]
-    first = evaluate(jobs, executor="serial")
-    second = evaluate(jobs, executor="local", workers=2)
-    assert strip(first) == strip(second)
-    r = next(r for r in first if r["seed"] == 0)
-    assert r["policy"] == "lqr_integral" and r["scenario"] == "nominal" and r["family"] == "nominal"
-    assert not r["departed"] and 0 < r["nmae_h"] < 1 and r["package_version"] == hv_envs.__version__
-    assert r["steps"] == 2000
+@pytest.mark.parametrize(("name", "env_id"), POLICIES, ids=[p for p, _ in POLICIES])
+def test_batched_records_equal_single_env_episodes_bit_for_bit(name, env_id):
+    kwargs = {**policy_spec(name).env_kwargs, **SHORT}
+    results = fly(build_policy(name, single_env(env_id, kwargs)), env_id, kwargs, EPISODES)
+    for episode, result in zip(EPISODES, results, strict=True):
+        env = gym.make(env_id, scenario=episode.scenario, **kwargs)
+        expected = single_env_metrics(env, build_policy(name, env), episode.seed)
+        different = [k for k in ("steps", "termination", *METRIC_KEYS) if not _same(result[k], expected[k])]
+        assert not different, f"{name} {episode}: {[(k, result[k], expected[k]) for k in different]}"
+        assert result["failed"] is None
 
 
-@pytest.fixture(scope="module")
-def tiny_sb3_zip(tmp_path_factory):
-    from stable_baselines3 import PPO
-
-    env = gym.make("HypersonicSensorFault-v0", scenario="nominal", episode_s=2.0)
-    model = PPO("MlpPolicy", env, n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu")
-    model.learn(64)
-    path = tmp_path_factory.mktemp("agent") / "model.zip"
-    model.save(path)
-    return path
+def test_an_episode_flies_the_same_bits_alone_and_in_any_batch():
+    env_id, kwargs = "HypersonicSensorFault-v0", {"observation": "full", **SHORT}
+    policy = build_policy("lqr_dead_reckoning", single_env(env_id, kwargs))
+    alone = fly(policy, env_id, kwargs, [EPISODES[4]])[0]
+    batched = fly(policy, env_id, kwargs, EPISODES[::-1])[len(EPISODES) - 1 - 4]
+    assert all(_same(alone[k], batched[k]) for k in METRIC_KEYS)
 
 
-def test_runner_with_a_tiny_sb3_model(tiny_sb3_zip):
-    assert policy_spec(str(tiny_sb3_zip)).kind == "rl"
-    record = run_job(Job(str(tiny_sb3_zip), "HypersonicSensorFault-v0", "nominal", 0, {"episode_s": 5.0}))
-    assert record["steps"] >= 1 and "score" in record
-    again = run_job(Job(str(tiny_sb3_zip), "HypersonicSensorFault-v0", "nominal", 0, {"episode_s": 5.0}))
-    assert strip([record]) == strip([again])
+class _Broken:
+    """A policy that fails the way users' policies do: NaN in one row, an exception, a wrong shape."""
+
+    def __init__(self, how, at):
+        self.how, self.at, self.calls = how, at, 0
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        self.calls += 1
+        action = np.zeros((len(observation), 2), dtype=np.float32)
+        if self.calls > self.at:
+            if self.how == "nan":
+                action[1] = np.nan
+            elif self.how == "raise":
+                raise RuntimeError("controller crashed")
+            else:
+                action = np.zeros(3, dtype=np.float32)
+        return action, None
 
 
-def test_ray_executor_matches_local():
-    pytest.importorskip("ray", reason="Ray is an optional extra (pip install 'hv-ftc-bench[ray]'); not installed")
-    jobs = [Job("lqr_integral", "HypersonicSensorFault-v0", "nominal", 0, {"observation": "full", "episode_s": 5.0})]
-    assert strip(evaluate(jobs, executor="ray")) == strip(evaluate(jobs, executor="serial"))
+@pytest.mark.parametrize(
+    ("how", "failed_rows", "error"),
+    [("nan", [1], "ValueError"), ("raise", [0, 1, 2], "RuntimeError"), ("shape", [0, 1, 2], "ValueError")],
+)
+def test_a_failing_policy_is_a_failed_result_and_the_other_rows_fly_on(how, failed_rows, error):
+    episodes = [Episode("nominal", 0), Episode("sensor_bias_h_medium", 1), Episode("sensor_bias_h_medium", 2)]
+    results = fly(_Broken(how, 100), "HypersonicSensorFault-v0", {"episode_s": 10.0}, episodes)
+    for i, r in enumerate(results):
+        if i in failed_rows:
+            assert r["failed"]["type"] == error and r["failed"]["step"] == 100 and r["score"] == DEPARTURE_SCORE
+            assert r["steps"] == 100 and not r["departed"] and math.isnan(r["nmae_h"])
+        else:
+            assert r["failed"] is None and r["steps"] == 200 and r["score"] < DEPARTURE_SCORE
+    if how == "raise":
+        assert "controller crashed" in results[0]["failed"]["message"]
 
 
-def test_bad_policy_and_scenario_names():
-    with pytest.raises(ValueError, match="no such SB3 model file"):
-        policy_spec("/nonexistent/agent.zip")
-    with pytest.raises(ValueError, match="is unknown"):
-        policy_spec("not_a_policy")
-    with pytest.raises(ValueError, match="cannot import"):
-        policy_spec("no_such_module:factory")
+def test_run_episode_flies_a_hand_built_env_and_raises_on_a_failed_policy():
+    env = gym.make("HypersonicSensorFault-v0", scenario="nominal", observation="full", control_dt=0.02, episode_s=2.0)
+    log, trace = run_episode(env, build_policy("lqr_integral", env), 0, trace_every=5)
+    assert len(log.t) == 100 and log.t[0] == pytest.approx(0.02) and len(trace["t"]) == 20
+    assert single_env_metrics(env, build_policy("lqr_integral", env), 0)["score"] == episode_metrics(log)["score"]
+    with pytest.raises(RuntimeError, match="controller crashed"):
+        run_episode(env, _Broken("raise", 3), 0)
+
+
+def test_fly_refuses_no_episodes_and_bad_kwargs():
+    with pytest.raises(ValueError, match="at least one Episode"):
+        fly(_Broken("nan", 10**6), "HypersonicSensorFault-v0", {}, [])
+    with pytest.raises(ValueError, match="unknown keyword arguments"):
+        fly(_Broken("nan", 10**6), "HypersonicSensorFault-v0", {"no_such_kwarg": 1}, [Episode("nominal", 0)])
     with pytest.raises(ValueError, match="scenario='no_such_scenario'"):
-        run_job(Job("lqr_integral", "HypersonicSensorFault-v0", "no_such_scenario", 0, {"observation": "full"}))
-    with pytest.raises(ValueError, match="executor='mpi'"):
-        evaluate([], executor="mpi")
-
-
-def user_factory(env):
-    """A user's policy: hold trim."""
-
-    class Hold:
-        def predict(self, observation, state=None, episode_start=None, deterministic=True):
-            return np.zeros(2, dtype=np.float32), None
-
-    return Hold()
-
-
-def test_user_policy_by_module_path():
-    name = "tests.train.eval.test_runner:user_factory"
-    assert build_policy(name, gym.make("HypersonicSensorFault-v0")).predict(None)[0].shape == (2,)
-    record = run_job(Job(name, "HypersonicSensorFault-v0", "nominal", 0, {"episode_s": 5.0}))
-    assert record["policy"] == name
-
-
-def test_leaderboard_interrupt_and_resume(tmp_path, monkeypatch):
-    kwargs = dict(
-        suite_name="smoke",
-        policies=["lqr_integral", "observer_nominal"],
-        executor="serial",
-        out_dir=tmp_path / "out",
-        markdown=tmp_path / "LEADERBOARD.md",
-        progress=False,
-        state_dir=tmp_path / "state",
-    )
-    partial = leaderboard.run(max_jobs=2, **kwargs)
-    assert len(partial) == 2 and not (tmp_path / "LEADERBOARD.md").exists()
-    store = tmp_path / "state" / "episodes.jsonl"
-    first_lines = store.read_text().splitlines()
-    ran = []
-    original = leaderboard.evaluate
-
-    def counting(jobs, **kw):
-        jobs = list(jobs)
-        ran.extend(jobs)
-        return original(jobs, **kw)
-
-    monkeypatch.setattr(leaderboard, "evaluate", counting)
-    records = leaderboard.run(**kwargs)
-    assert len(records) == 4 and len(ran) == 2  # only the remaining episodes ran
-    assert store.read_text().splitlines()[:2] == first_lines
-    text = (tmp_path / "LEADERBOARD.md").read_text()
-    assert "| rank | policy |" in text and "`lqr_integral`" in text
-    assert (tmp_path / "out" / "episodes.csv").is_file()
-    data = json.loads((tmp_path / "out" / "episodes.json").read_text())
-    assert {d["policy"] for d in data} == {"lqr_integral", "observer_nominal"}
-    assert list((tmp_path / "out").glob("tracking_*.png"))
-    # a second full run changes no metric
-    again = leaderboard.run(**{**kwargs, "state_dir": tmp_path / "state2"})
-    assert strip(again) == strip(records)
+        fly(_Broken("nan", 10**6), "HypersonicSensorFault-v0", {}, [Episode("no_such_scenario", 0)])

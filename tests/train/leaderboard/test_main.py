@@ -1,156 +1,162 @@
-"""Suites, information tracks, content-keyed records and the summary statistics of the leaderboard."""
+"""The main job end to end on the smoke suite: resume, re-fly what changed, failures tabled, clean reruns."""
 
-import shutil
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from hv_envs.faults import SCENARIOS
-from train.eval import runner as evaluate
-from train.eval.runner import Job
+from train.leaderboard import jobs as jobs_module
 from train.leaderboard import main as leaderboard
-from train.leaderboard.registry import BUILTIN, TRACKS, PolicySpec, policy_content_hash, policy_spec, zoo_specs
+
+SMOKE = dict(suite_name="smoke", executor="serial", progress=False)
 
 
-def test_every_policy_is_in_exactly_one_track_read_from_what_it_observes():
-    for name in list(BUILTIN) + list(zoo_specs()):
-        spec = policy_spec(name)
-        assert spec.track in TRACKS
-        assert spec.track == spec.env_kwargs.get("observation", "outputs")
-    assert {n for n in BUILTIN if BUILTIN[n].track == "outputs"} == {
-        "observer_ftc",
-        "observer_ftc_ff",
-        "observer_ftc_weighted",
-        "observer_nominal",
-    }
-    with pytest.raises(ValueError, match="contradicts"):
-        PolicySpec("x", "x", {"observation": "full"}, track="outputs")
-    with pytest.raises(ValueError, match="not a track"):
-        PolicySpec("x", "x", {"observation": "camera"})
+def _kwargs(tmp_path, **kw):
+    return {**SMOKE, "out_dir": tmp_path / "out", "markdown": tmp_path / "LEADERBOARD.md",
+            "state_dir": tmp_path / "state", **kw}  # fmt: skip
 
 
-def test_deterministic_scenarios_fly_once_and_tracks_skip_what_they_cannot_see():
-    suite = leaderboard.SUITES["default"]
-    jobs = leaderboard.build_jobs(suite, ["lqr_integral", "observer_nominal"])
-    seeds = {}
-    for j in jobs:
-        if j.env_id.startswith("Hypersonic"):  # the rigid vehicle
-            seeds.setdefault((j.policy, j.scenario), []).append(j.seed)
-    assert seeds[("lqr_integral", "nominal")] == [0] and seeds[("lqr_integral", "seed000_sensor_gain")] == [0]
-    assert seeds[("lqr_integral", "seed001_sensor_gain")] == [0, 1, 2]
-    assert seeds[("lqr_integral", "sensor_noise_alpha_q_medium")] == [0, 1, 2]
-    assert ("observer_nominal", "sensor_noise_alpha_q_medium") not in seeds  # alpha, q unobserved
-    assert ("observer_nominal", "actuator_stuck_elevator") in seeds
-    assert all(SCENARIOS[s].random == (len(v) == 3) for (_, s), v in seeds.items())
-
-
-def test_default_suite_has_no_validation_scenario_and_full_suite_every_held_out_one():
-    held_out = {n for n, s in SCENARIOS.items() if s.family == "held_out"}
-    for suite in leaderboard.SUITES.values():
-        for scenarios in suite.scenarios.values():
-            assert all(SCENARIOS[s].family != "validation" for s in scenarios)
-    assert held_out <= set(leaderboard.SUITES["full"].scenarios["crm_rigid"])
-
-
-def _record(scenario, score, seed=0, departed=False, recovery=float("nan")):
-    return {
-        "vehicle": "crm_rigid",
-        "policy": "p",
-        "scenario": scenario,
-        "family": SCENARIOS[scenario].family,
-        "seed": seed,
-        "score": score,
-        "departed": departed,
-        "effort": 0.0,
-        "saturation_fraction": 0.0,
-        "recovery_time_s": recovery,
-    }
-
-
-def test_summary_weighs_scenarios_equally_and_holds_deterministic_ones_fixed():
-    records = [
-        _record("nominal", 0.1),
-        _record("sensor_bias_h_medium", 0.2, 0, recovery=12.0),
-        _record("sensor_bias_h_medium", 0.4, 1),
-        _record("sensor_bias_h_medium", 0.6, 2, recovery=8.0),
-    ]
-    s = leaderboard.summarize(records)[("crm_rigid", "p")]
-    assert s["episodes"] == 4
-    assert s["score"] == pytest.approx((0.1 + 0.4) / 2)
-    assert (0.1 + 0.2) / 2 <= s["ci"][0] < s["score"] < s["ci"][1] <= (0.1 + 0.6) / 2
-    assert s["degradation"] == pytest.approx(4.0)
-    assert s["recovery_s"] == pytest.approx(10.0) and s["recovered"] == pytest.approx(2 / 3)
-    only_deterministic = leaderboard.summarize([_record("nominal", 0.1)])[("crm_rigid", "p")]
-    assert only_deterministic["ci"] == pytest.approx((0.1, 0.1))
-
-
-def test_job_key_is_the_policys_content_not_its_name(monkeypatch):
-    contents = {"a": "same", "b": "same", "c": "other"}
-    monkeypatch.setattr(evaluate, "_policy_content", lambda name: contents[name])
-    key = {p: Job(p, "HypersonicSensorFault-v0", "nominal", 0).key for p in contents}
-    assert key["a"] == key["b"] != key["c"]
-    assert Job("a", "HypersonicSensorFault-v0", "nominal", 1).key != key["a"]
-    assert Job("a", "HypersonicSensorFault-v0", "nominal", 0, {"episode_s": 5.0}).key != key["a"]
-    identity = Job("a", "HypersonicSensorFault-v0", "nominal", 0).identity
-    assert identity["scenario"] == SCENARIOS["nominal"].to_dict() and "package_version" in identity
-
-
-def test_content_hash_follows_the_weights_file(tmp_path):
-    source = next(
-        s for s in sorted(zoo_specs()) if (leaderboard.ROOT / "train" / "zoo" / s[4:] / "model.zip").is_file()
-    )
-    directory = leaderboard.ROOT / "train" / "zoo" / source.removeprefix("zoo/")
-    model = tmp_path / "agent" / "model.zip"
-    model.parent.mkdir()
-    shutil.copy(directory / "model.zip", model)
-    before = policy_content_hash(str(model))
-    assert before == policy_content_hash(str(model))
-    with model.open("ab") as handle:
-        handle.write(b"\0")
-    assert policy_content_hash(str(model)) != before
-    assert policy_content_hash("lqr_integral") != policy_content_hash("fuzzy_nominal")
-
-
-def test_rerun_after_a_policy_change_reflies_that_policy_only(tmp_path, monkeypatch, capsys):
-    contents = {"lqr_integral": "v1", "fuzzy_nominal": "v1"}
-    monkeypatch.setattr(evaluate, "_policy_content", lambda name: f"{name}:{contents[name]}")
-    monkeypatch.setattr(leaderboard, "ROOT", tmp_path)
-    kwargs = dict(suite_name="smoke", executor="serial", progress=True, state_dir=tmp_path / "state")
-    first = leaderboard.run(policies=["lqr_integral", "fuzzy_nominal"], **kwargs)
-    assert len(first) == 4
+def _counting(monkeypatch):
     flown = []
-    original = leaderboard.evaluate
+    original = jobs_module.fly_group
 
-    def counting(jobs, **kw):
-        jobs = list(jobs)
-        flown.extend(jobs)
-        return original(jobs, **kw)
+    def counting(group):
+        flown.extend(group.jobs)
+        return original(group)
 
-    monkeypatch.setattr(leaderboard, "evaluate", counting)
+    monkeypatch.setattr(leaderboard, "fly_group", counting)
+    return flown
+
+
+def test_an_interrupted_run_resumes_with_what_is_left(tmp_path, monkeypatch):
+    kwargs = _kwargs(tmp_path, policies=["lqr_integral", "observer_nominal"])
+    partial = leaderboard.run(max_jobs=2, **kwargs)
+    assert len(partial.records) == 2 and not (tmp_path / "LEADERBOARD.md").exists() and not partial.outputs
+    store = tmp_path / "state" / "episodes.jsonl"
+    first_lines = store.read_text().splitlines()
+    flown = _counting(monkeypatch)
+    result = leaderboard.run(**kwargs)
+    assert len(result.records) == 4 and len(flown) == 2 and result.reused == 2  # only what was left flew
+    assert store.read_text().splitlines()[:2] == first_lines
+    text = (tmp_path / "LEADERBOARD.md").read_text()
+    assert "| rank | policy |" in text and "`lqr_integral`" in text
+    data = json.loads((tmp_path / "out" / "episodes.json").read_text())
+    assert {d["policy"] for d in data} == {"lqr_integral", "observer_nominal"}
+    assert list((tmp_path / "out").glob("tracking_*.png")) and tmp_path / "LEADERBOARD.md" in result.outputs
+
+
+def test_a_changed_policy_reflies_alone_and_fresh_reflies_only_the_selection(tmp_path, monkeypatch):
+    contents = {"lqr_integral": "v1", "observer_nominal": "v1"}
+    monkeypatch.setattr(jobs_module, "_policy_content", lambda name: f"{name}:{contents[name]}")
+    kwargs = _kwargs(tmp_path, policies=["lqr_integral", "observer_nominal"])
+    leaderboard.run(**kwargs)
+    flown = _counting(monkeypatch)
     contents["lqr_integral"] = "v2"
+    result = leaderboard.run(**kwargs)
+    assert {j.policy for j in flown} == {"lqr_integral"} and len(flown) == 2 and result.reused == 2
+    flown.clear()
+    leaderboard.run(**{**kwargs, "policies": ["observer_nominal"], "fresh": True})
+    assert {j.policy for j in flown} == {"observer_nominal"} and len(flown) == 2
+    flown.clear()
+    assert leaderboard.run(**kwargs).flown == 0 and not flown  # the store kept lqr_integral's episodes
+
+
+def test_a_rerun_leaves_every_committed_file_byte_for_byte(tmp_path):
+    kwargs = _kwargs(tmp_path, policies=["lqr_integral"])
+    first = leaderboard.run(**kwargs)
+    committed = {p: p.read_bytes() for p in first.outputs if p.suffix in (".md", ".json", ".csv")}
+    again = leaderboard.run(**{**kwargs, "state_dir": tmp_path / "state2"})  # flown again from scratch
+    assert again.flown == 2 and all(p.read_bytes() == data for p, data in committed.items())
+
+
+def nan_at_step_ten(env):
+    """A user's policy that emits NaN from step 10 on."""
+
+    class Broken:
+        calls = 0
+
+        def predict(self, observation, state=None, episode_start=None, deterministic=True):
+            self.calls += 1
+            obs = np.asarray(observation)
+            return np.full((*obs.shape[:-1], 2), np.nan if self.calls > 10 else 0.0, dtype=np.float32), None
+
+    return Broken()
+
+
+def test_a_failing_policy_is_tabled_as_failed_and_the_others_still_rank(tmp_path, monkeypatch):
+    monkeypatch.setattr(leaderboard, "_check_user_policies", lambda specs, jobs: None)  # fails in flight, not at load
+    name = "tests.train.leaderboard.test_main:nan_at_step_ten"
+    result = leaderboard.run(**_kwargs(tmp_path, policies=["lqr_integral", name]))
+    assert result.failed == 2 and len(result.records) == 4
+    text = (tmp_path / "LEADERBOARD.md").read_text()
+    assert "## Failed episodes" in text and "ValueError at step 10: non-finite action" in text
+    assert "(2 failed)" in text and "`lqr_integral`" in text
+
+
+def test_a_torn_or_edited_store_line_is_flown_again_and_kept_aside(tmp_path, capsys):
+    kwargs = _kwargs(tmp_path, policies=["lqr_integral"], progress=True)
+    full = leaderboard.run(**kwargs)
+    store = tmp_path / "state" / "episodes.jsonl"
+    lines = store.read_text().splitlines()
+    edited = json.loads(lines[0]) | {"score": 0.0001}
+    store.write_text(json.dumps(edited) + "\n" + lines[1][: len(lines[1]) // 2])  # edited, then torn mid-write
     capsys.readouterr()
-    second = leaderboard.run(policies=["lqr_integral", "fuzzy_nominal"], **kwargs)
-    assert {j.policy for j in flown} == {"lqr_integral"} and len(flown) == 2
-    assert "2 of 4 episodes reused" in capsys.readouterr().out
-    assert {r["suite_version"] for r in second} == {leaderboard.SUITE_VERSION}
-    # a subset of the policies never writes the committed LEADERBOARD.md
-    assert not (tmp_path / "LEADERBOARD_smoke.md").exists()
-    partial = list((tmp_path / "results").glob("leaderboard_smoke/partial/*/LEADERBOARD.md"))
-    assert len(partial) == 1 and "`lqr_integral`" in partial[0].read_text()
-    text = partial[0].read_text()
-    assert "Track `full`" in text and "1 (deterministic)" in text
-    assert np.isfinite([r["score"] for r in second]).all()
+    again = leaderboard.run(**kwargs)
+    err = capsys.readouterr().err
+    assert "episodes.jsonl:1: its checksum does not match" in err and "episodes.jsonl:2: not JSON" in err
+    assert again.flown == 2 and [r["score"] for r in again.records] == [r["score"] for r in full.records]
+    assert len((tmp_path / "state" / "episodes.rejected.jsonl").read_text().splitlines()) == 2
+    assert len(store.read_text().splitlines()) == 2
 
 
-def test_summary_does_not_depend_on_the_order_records_were_stored():
-    from train.leaderboard.main import summarize
+def test_a_complete_store_that_cannot_be_written_still_builds_the_tables(tmp_path, monkeypatch):
+    kwargs = _kwargs(tmp_path, policies=["lqr_integral"])
+    leaderboard.run(**kwargs)
+    state = tmp_path / "state"
+    original_open = Path.open
 
-    rng = np.random.default_rng(0)
-    records = [
-        {"vehicle": "crm_rigid", "policy": "p", "scenario": sc, "seed": seed, "score": float(rng.random()),
-         "family": SCENARIOS[sc].family, "departed": False, "recovery_time_s": float("nan"), "effort": 0.0,
-         "saturation_fraction": 0.0}
-        for sc in ("nominal", "sensor_bias_h_medium", "actuator_gain_easy") for seed in range(3)
-    ]  # fmt: skip
-    shuffled = [records[i] for i in rng.permutation(len(records))]
-    assert repr(summarize(records)) == repr(summarize(shuffled))  # repr: NaN fields compare equal
+    def read_only(path, mode="r", *args, **kw):
+        if state in Path(path).parents and set(mode) & set("wa+"):
+            raise PermissionError(13, "Read-only file system", str(path))
+        return original_open(path, mode, *args, **kw)
+
+    monkeypatch.setattr(Path, "open", read_only)
+    (tmp_path / "LEADERBOARD.md").unlink()
+    result = leaderboard.run(**kwargs)
+    assert result.flown == 0 and (tmp_path / "LEADERBOARD.md").is_file()
+
+
+def test_the_cli_says_bad_names_in_one_line_and_prints_where_it_wrote(tmp_path, monkeypatch, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        leaderboard.main(["--suite", "smoke", "--policy", "lqr_integrall", "--state-dir", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and err.count("\n") == 1 and "Did you mean 'lqr_integral'" in err
+    monkeypatch.setattr(leaderboard, "ROOT", tmp_path)
+    leaderboard.main(["--suite", "smoke", "--policy", "lqr_integral", "--executor", "serial", "--state-dir",
+                      str(tmp_path / "state")])  # fmt: skip
+    out = capsys.readouterr().out
+    assert "2 episodes (2 flown, 0 reused, 0 failed)" in out and f"wrote {tmp_path}" in out
+    assert "LEADERBOARD.md" in out
+
+
+def test_the_cli_refuses_bad_worker_counts_seeds_and_scenarios_and_reports_ctrl_c(monkeypatch, capsys):
+    cases = (
+        ("--workers", "-3", "workers='-3' is not allowed"),
+        ("--seeds", "a-b", "seeds='a-b' is not allowed"),
+        ("--scenario", "nope", "scenario='nope' is neither a scenario nor a family"),
+    )
+    for flag, bad, message in cases:
+        with pytest.raises(SystemExit):
+            leaderboard.build_parser().parse_args([flag, bad])
+        assert message in capsys.readouterr().err
+    assert leaderboard.build_parser().parse_args(["--seeds", "0-2,7"]).seeds == (0, 1, 2, 7)
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(leaderboard, "run", interrupted)
+    with pytest.raises(SystemExit) as exit_info:
+        leaderboard.main(["--suite", "smoke", "--policy", "lqr_integral"])
+    assert exit_info.value.code == 130
+    assert "every finished episode is in the store; run the same command again" in capsys.readouterr().out

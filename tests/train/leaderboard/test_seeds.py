@@ -33,14 +33,11 @@ def test_the_shipped_seed_is_the_lowest_validation_score(tmp_path):
 def test_saved_test_records_are_reused_only_for_the_same_selected_policies(tmp_path, monkeypatch):
     import hashlib
 
-    import train.leaderboard.registry
     import train.leaderboard.seeds as seeds
 
     flown = []
     monkeypatch.setattr(seeds, "evaluate_runs", lambda runs, workers: flown.append(1) or {"flight": len(flown)})
-    monkeypatch.setattr(
-        train.leaderboard.registry, "policy_content_hash", lambda p: hashlib.sha256(Path(p).read_bytes()).hexdigest()
-    )
+    monkeypatch.setattr(seeds, "policy_content_hash", lambda p: hashlib.sha256(Path(p).read_bytes()).hexdigest())
     run = tmp_path / "s0"
     (run / "best").mkdir(parents=True)
     (run / "best" / "policy.npz").write_bytes(b"first")
@@ -88,7 +85,8 @@ def _records(scale):
         ("actuator_gain_easy", "held_out"),
     ):
         for seed in range(3):
-            rows.append({"scenario": scenario, "family": family, "score": scale * (1 + seed), "departed": False})
+            rows.append({"scenario": scenario, "seed": seed, "family": family, "score": scale * (1 + seed),
+                         "departed": False})  # fmt: skip
     return rows
 
 

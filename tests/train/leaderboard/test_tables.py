@@ -1,0 +1,73 @@
+"""The summary statistics, ranks that tie, and committed tables free of volatile provenance."""
+
+import json
+
+import numpy as np
+import pytest
+
+from hv_envs.faults import SCENARIOS
+from train.leaderboard.tables import VOLATILE, competition_ranks, summarize, write_records
+
+
+def _record(scenario, score, seed=0, departed=False, recovery=float("nan"), failed=None):
+    return {
+        "vehicle": "crm_rigid",
+        "policy": "p",
+        "scenario": scenario,
+        "family": SCENARIOS[scenario].family,
+        "seed": seed,
+        "score": score,
+        "departed": departed,
+        "effort": 0.0,
+        "saturation_fraction": 0.0,
+        "recovery_time_s": recovery,
+        "failed": failed,
+    }
+
+
+def test_summary_weighs_scenarios_equally_and_holds_deterministic_ones_fixed():
+    records = [
+        _record("nominal", 0.1),
+        _record("sensor_bias_h_medium", 0.2, 0, recovery=12.0),
+        _record("sensor_bias_h_medium", 0.4, 1),
+        _record("sensor_bias_h_medium", 0.6, 2, recovery=8.0),
+    ]
+    s = summarize(records)[("crm_rigid", "p")]
+    assert s["episodes"] == 4 and s["failed"] == 0
+    assert s["score"] == pytest.approx((0.1 + 0.4) / 2)
+    assert (0.1 + 0.2) / 2 <= s["ci"][0] < s["score"] < s["ci"][1] <= (0.1 + 0.6) / 2
+    assert s["degradation"] == pytest.approx(4.0)
+    assert s["recovery_s"] == pytest.approx(10.0) and s["recovered"] == pytest.approx(2 / 3)
+    only_deterministic = summarize([_record("nominal", 0.1)])[("crm_rigid", "p")]
+    assert only_deterministic["ci"] == pytest.approx((0.1, 0.1))
+
+
+def test_failed_episodes_score_as_departures_and_are_counted_apart():
+    failure = {"type": "RuntimeError", "message": "boom", "step": 3}
+    records = [_record("nominal", 0.1), _record("sensor_bias_h_medium", 10.0, failed=failure)]
+    s = summarize(records)[("crm_rigid", "p")]
+    assert s["failed"] == 1 and s["departure_rate"] == 0.0 and s["score"] == pytest.approx(5.05)
+
+
+def test_summary_does_not_depend_on_the_order_records_were_stored():
+    rng = np.random.default_rng(0)
+    records = [
+        _record(sc, float(rng.random()), seed) for sc in ("nominal", "sensor_bias_h_medium", "actuator_gain_easy")
+        for seed in range(3)
+    ]  # fmt: skip
+    shuffled = [records[i] for i in rng.permutation(len(records))]
+    assert repr(summarize(records)) == repr(summarize(shuffled))  # repr: NaN fields compare equal
+
+
+def test_equal_displayed_scores_share_a_rank():
+    assert competition_ranks([0.1, 0.2, 0.2, 0.3, 10.0, 10.0, 10.0]) == [1, 2, 2, 4, 5, 5, 5]
+    assert competition_ranks([0.12341, 0.12349]) == [1, 1]  # both read 0.123
+
+
+def test_committed_records_hold_nothing_volatile(tmp_path):
+    extra = {"git_revision": "abc", "wall_s": 1.5, "checksum": "x", "key": "k", "env_id": "HypersonicSensorFault-v0"}
+    record = _record("nominal", 0.1) | extra | {"env_kwargs": {}, "trace": {"t": [1]}}
+    json_path, csv_path = write_records([record], tmp_path)
+    stored = json.loads(json_path.read_text())[0]
+    assert not set(VOLATILE) & set(stored) and "trace" not in stored and stored["key"] == "k"
+    assert "git_revision" not in csv_path.read_text() and "wall_s" not in csv_path.read_text()
