@@ -261,7 +261,8 @@ class BatchCore:
 
         ``ended`` then holds each stepped row's (terminated, truncated); ``threads`` is the
         parallel kernel's thread count (ignored by the serial one). Returns False, having
-        changed nothing, if an entry of ``actions`` is not finite.
+        changed nothing, if an action of a row with ``live`` set is not finite (the other rows'
+        actions are not read).
         """
         args = (
             self.live, self.actions, self.x, self.ints, self.floats, self.measured, self.obs, self.reward, self.terms,

@@ -327,11 +327,13 @@ _CHUNK = 64  # rows per task of the parallel loop; each task allocates its integ
 
 
 @njit(cache=True, inline="always")
-def _finite(actions):
+def _finite(live, actions):
+    """Whether the actions of every row with ``live[r]`` are finite (the other rows' are not used)."""
     for r in range(actions.shape[0]):
-        for i in range(actions.shape[1]):
-            if not math.isfinite(actions[r, i]):
-                return False
+        if live[r]:
+            for i in range(actions.shape[1]):
+                if not math.isfinite(actions[r, i]):
+                    return False
     return True
 
 
@@ -340,13 +342,13 @@ def step_rows(live, actions, x, ri, rf, measured, obs, reward, terms, ended, fi,
               dist, ci, cf, packed, lin_a, lin_b, etd, x_trim, u_trim, inv_scales):  # fmt: skip
     """Advance every row with ``live[r]`` by one control period (see the module docstring), in place.
 
-    Returns False, having changed nothing, if an action of any row is not finite. ``ended[r]``
+    Returns False, having changed nothing, if an action of a live row is not finite. ``ended[r]``
     becomes (terminated, truncated) of the row's step. The loop is a numba ``prange`` over
     chunks of rows: numba's parallel lowering is faster even on one thread (it proves the
     arrays do not alias), and a scratch per chunk rather than per row keeps the working set
     small. A row's arithmetic does not depend on its chunk or thread.
     """
-    if not _finite(actions):
+    if not _finite(live, actions):
         return False
     n = x.shape[0]
     for c in prange((n + _CHUNK - 1) // _CHUNK):
@@ -367,7 +369,7 @@ def step_rows_serial(live, actions, x, ri, rf, measured, obs, reward, terms, end
     A separate function, not the same one compiled twice: numba's on-disk cache keys on the
     function, not on the ``parallel`` flag.
     """
-    if not _finite(actions):
+    if not _finite(live, actions):
         return False
     w = np.empty((7, x.shape[1]))
     for r in range(x.shape[0]):

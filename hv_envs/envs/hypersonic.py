@@ -13,7 +13,7 @@ from gymnasium import spaces
 from hv_envs.core import OBS_LIMIT, BatchCore, EpisodeSampler, TaskConfig, resolve_scenario
 from hv_envs.core.config import Envelope, RewardWeights, check_keywords
 from hv_envs.core.episode import check_sampler
-from hv_envs.envs.task_view import TaskView
+from hv_envs.envs.task_view import TaskView, real_array
 from hv_envs.faults import FaultSpec, Scenario
 from hv_envs.tasks import Command, Disturbance
 
@@ -240,13 +240,15 @@ class HypersonicEnv(TaskView, gym.Env[np.ndarray, np.ndarray]):
         return self.core.obs[0].copy(), info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
-        a = np.asarray(action, dtype=float)
         core = self.core
+        a = real_array(action)
         shaped = a.shape == self.action_space.shape
         if shaped:
             core.actions[0] = a  # clipped to [-1, 1] inside the kernel (documented)
         if not (shaped and core.step()):  # the kernel checks finiteness before it moves the row
-            raise ValueError(f"action must be a finite array of shape {self.action_space.shape}, got {action!r}")
+            raise ValueError(
+                f"action must be a finite array of shape {self.action_space.shape} of real numbers, got {action!r}"
+            )
         terminated, truncated = bool(core.ended[0, 0]), bool(core.ended[0, 1])
         info = core.row_info(0)
         if self._chart is not None and not terminated:

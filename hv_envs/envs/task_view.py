@@ -1,13 +1,29 @@
-"""What the single and the vector env both expose about their task: one set of read-only views of its ``TaskConfig``."""
+"""What the single and the vector env share: read-only views of their ``TaskConfig``, the actions' type check."""
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 
 from hv_envs.core import TaskConfig
 from hv_envs.models import LinearModel, TrimPoint, Vehicle
 
-__all__ = ["TaskView"]
+__all__ = ["TaskView", "real_array"]
+
+_NOT_REAL = np.empty(0, dtype=object)
+
+
+def real_array(value: Any) -> np.ndarray:
+    """``value`` as an array if it holds real numbers (bool, integer, float), else an empty object array.
+
+    Strings and complex numbers would otherwise convert silently into the float64 actions.
+    """
+    try:
+        array = np.asarray(value)
+    except (TypeError, ValueError):  # ragged nesting
+        return _NOT_REAL
+    return array if array.dtype.kind in "biuf" else _NOT_REAL
 
 
 class TaskView:

@@ -29,7 +29,7 @@ from gymnasium.vector.utils import batch_space
 from hv_envs.core import OBS_LIMIT, BatchCore, TaskConfig, resolve_scenario
 from hv_envs.core.config import check_keywords
 from hv_envs.core.episode import check_options, check_sampler
-from hv_envs.envs.task_view import TaskView
+from hv_envs.envs.task_view import TaskView, real_array
 
 __all__ = ["HypersonicVectorEnv"]
 
@@ -164,12 +164,14 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
 
     def step(self, actions: np.ndarray):
         core = self.core
-        if np.shape(actions) != self.action_space.shape:
-            raise ValueError(f"actions must be a finite array of shape {self.action_space.shape}")
-        core.actions[:] = actions
+        array = real_array(actions)
+        if array.shape != self.action_space.shape:
+            raise ValueError(f"{self._action_rule()}, got {actions!r}")
+        core.actions[:] = array
         np.logical_not(self._needs_reset, out=core.live)
-        if not core.step(self.num_threads):  # the kernel checks the actions first
-            raise ValueError(f"actions must be a finite array of shape {self.action_space.shape}")
+        if not core.step(self.num_threads):  # the kernel checks the live rows' actions first
+            row = int(np.flatnonzero(core.live & ~np.isfinite(core.actions).all(axis=1))[0])
+            raise ValueError(f"{self._action_rule()}, got {array[row]!r} in row {row}")
         resetting = np.flatnonzero(self._needs_reset) if np.count_nonzero(self._needs_reset) else _NO_ROWS
         ended = core.ended
         if resetting.size:
@@ -178,6 +180,9 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
         terminated, truncated = ended.T.copy()
         np.logical_or(terminated, truncated, out=self._needs_reset)
         return core.obs.copy(), core.reward.copy(), terminated, truncated, self._infos()
+
+    def _action_rule(self) -> str:
+        return f"actions must be a finite array of shape {self.action_space.shape} of real numbers"
 
     def _infos(self) -> dict[str, Any]:
         return _with_masks(self.core.batch_info(self.core.terminations()), self._every_row)

@@ -293,6 +293,18 @@ def test_non_finite_or_misshapen_action_raises(bad):
         np.testing.assert_array_equal(kept, now)
 
 
+@pytest.mark.parametrize("bad", [["0.1", "0.2"], np.array([0.1 + 0.0j, 0.0]), [None, 0.0], [[0.1], [0.1, 0.2]]])
+def test_actions_that_are_not_real_numbers_raise(bad):
+    env = gym.make("HypersonicSensorFault-v0")
+    env.reset(seed=0)
+    kept = env.unwrapped.core.floats.copy()
+    with pytest.raises(ValueError, match=r"action must be a finite array of shape \(2,\) of real numbers, got"):
+        env.step(bad)
+    np.testing.assert_array_equal(env.unwrapped.core.floats, kept)
+    for good in ([0, 1], (0.5, np.float32(-0.5)), np.array([True, False])):  # any real array-like of the shape
+        env.step(good)
+
+
 def test_out_of_range_action_is_clipped():
     env = gym.make("HypersonicSensorFault-v0", scenario="nominal")
     env.reset(seed=0)

@@ -342,3 +342,45 @@ def test_termination_strings_are_read_only_and_name_each_departure():
     assert all(t is None for t in quiet)  # the shared all-None array was never written
     with pytest.raises(ValueError, match="read-only"):
         info["termination"][0] = "x"
+
+
+def _vector(n=4, **kwargs):
+    return gym.make_vec("HypersonicSensorFault-v0", num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
+
+
+def _row_state(venv):
+    core = venv.unwrapped.core
+    return core.x.copy(), core.floats.copy(), core.ints.copy(), core.obs.copy()
+
+
+def _assert_unchanged(kept, venv):
+    for before, now in zip(kept, _row_state(venv), strict=True):
+        np.testing.assert_array_equal(before, now)
+
+
+def test_the_actions_of_resetting_rows_are_not_checked_and_the_message_names_the_first_bad_live_row():
+    venv = _vector(2, scenario="nominal")
+    venv.reset(seed=0, options={"rows": [{"episode_s": 0.1}, None]})
+    zeros = np.zeros((2, 2), dtype=np.float32)
+    venv.step(zeros)
+    *_, truncated, _ = venv.step(zeros)
+    assert truncated.tolist() == [True, False]
+    _, reward, _, _, info = venv.step(np.array([[np.nan, np.inf], [0.0, 0.0]]))  # row 0 resets: its action is unused
+    assert info["time_s"][0] == 0.0 and info["time_s"][1] > 0.1 and reward[0] == 0.0
+    kept = _row_state(venv)
+    with pytest.raises(ValueError, match=r"finite array of shape \(2, 2\) of real numbers, got .*nan.* in row 1"):
+        venv.step(np.array([[0.0, 0.0], [0.0, np.nan]]))
+    _assert_unchanged(kept, venv)
+
+
+@pytest.mark.parametrize(
+    "actions", [np.full((2, 2), "0.1"), np.full((2, 2), 0.1 + 0.0j), [[0.1, None], [0.0, 0.0]], [[0.1], [0.0, 0.0]]]
+)
+def test_vector_actions_must_be_real_numbers(actions):
+    venv = _vector(2)
+    venv.reset(seed=0)
+    kept = _row_state(venv)
+    with pytest.raises(ValueError, match=r"actions must be a finite array of shape \(2, 2\) of real numbers"):
+        venv.step(actions)
+    _assert_unchanged(kept, venv)
+    venv.step([[0, 1], [0.5, np.float32(-0.5)]])  # any real array-like of the shape
