@@ -117,6 +117,8 @@ class BatchCore:
         Row state with columns :class:`~hv_envs.core.kernel.RowInt` / ``RowFloat``.
     plans : list of EpisodePlan
         Each row's episode (its scenario after overrides).
+    started : bool
+        Whether a reset has run (before it, the rows hold no episode to step).
     """
 
     def __init__(self, config: TaskConfig, num_rows: int, parallel: bool) -> None:
@@ -151,6 +153,7 @@ class BatchCore:
         self._pf = np.zeros((n, 6))
         self._dist = np.zeros((n, 6))
         self.plans: list[EpisodePlan | None] = [None] * n
+        self.started = False
         self._plan_cache: dict[Scenario, EpisodePlan] = {}
         self._base_plan: EpisodePlan | None = None
         self._static_faults: dict[str, np.ndarray] | None = None
@@ -253,6 +256,7 @@ class BatchCore:
             rows, self.x, self.floats, self.measured, self.obs, self._fi, self._ff, self.keys, self._ci, self._cf,
             self._x_trim, self._inv_scales,
         )  # fmt: skip
+        self.started = True
 
     # ----------------------------------------------------------------------------- step
 

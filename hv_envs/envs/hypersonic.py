@@ -241,6 +241,8 @@ class HypersonicEnv(TaskView, gym.Env[np.ndarray, np.ndarray]):
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
         core = self.core
+        if not core.started:
+            raise gym.error.ResetNeeded("Cannot call env.step() before calling env.reset()")
         a = real_array(action)
         shaped = a.shape == self.action_space.shape
         if shaped:

@@ -39,6 +39,11 @@ _EPISODE_KWARGS = ("scenario", "faults", "command", "disturbance", "episode_s")
 _NO_ROWS = np.empty(0, dtype=np.int64)
 
 
+def _is_integer(value: Any) -> bool:
+    """Whether ``value`` is a Python or numpy integer (not a bool)."""
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+
+
 def _max_threads() -> int:
     try:
         import numba
@@ -82,15 +87,15 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
     metadata = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int, num_threads: int = 1, **kwargs: Any) -> None:
-        if isinstance(num_envs, bool) or not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
+        if not (_is_integer(num_envs) and num_envs >= 1):
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         max_threads = _max_threads()
-        if isinstance(num_threads, bool) or not (isinstance(num_threads, int) and 1 <= num_threads <= max_threads):
+        if not (_is_integer(num_threads) and 1 <= num_threads <= max_threads):
             raise ValueError(f"num_threads must be an integer in [1, {max_threads}], got {num_threads!r}")
         if kwargs.pop("render_mode", None) is not None:
             raise ValueError("render_mode is not supported by the vector env; use the single env")
         self.num_envs = int(num_envs)
-        self.num_threads = num_threads
+        self.num_threads = int(num_threads)
         episode = {k: kwargs.pop(k) for k in _EPISODE_KWARGS if k in kwargs}
         self.episode_sampler = check_sampler(kwargs.pop("episode_sampler", None))
         check_keywords(kwargs, ("num_envs", "num_threads", *_EPISODE_KWARGS, "episode_sampler"))
@@ -128,9 +133,10 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
         return [row or None for row in rows]
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        self._check_open()
         if seed is None:
             seeds: list[int | None] = [None] * self.num_envs
-        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+        elif _is_integer(seed):
             seeds = [int(seed) + i for i in range(self.num_envs)]
         else:
             if not isinstance(seed, (list, tuple)) or len(seed) != self.num_envs:
@@ -146,14 +152,49 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
         self._needs_reset[:] = False
         return self.core.obs.copy(), self._infos()
 
-    def reset_rows(self, rows: np.ndarray) -> np.ndarray:
+    def reset_rows(self, rows: np.ndarray | list[int] | list[bool]) -> np.ndarray:
         """Reset the vehicles in ``rows`` now (same-step autoreset, e.g. for SB3); return all observations.
 
         The reset vehicles continue their generators (as ``reset()`` without a seed does).
+
+        Parameters
+        ----------
+        rows : array-like
+            Distinct integer row indices in ``[0, num_envs - 1]``, or a boolean mask of shape
+            ``(num_envs,)`` (its true entries' rows). Empty: nothing is reset.
+
+        Returns
+        -------
+        ndarray, shape (num_envs, m), float32
+            Every row's observation (a copy).
         """
-        rows = np.asarray(rows, dtype=np.int64)
-        self._autoreset(rows)
+        self._check_open()
+        if not self.core.started:
+            raise gym.error.ResetNeeded("Cannot call reset_rows() before calling reset()")
+        indices = self._row_indices(rows)
+        if indices.size:
+            self._autoreset(indices)
         return self.core.obs.copy()
+
+    def _row_indices(self, rows: Any) -> np.ndarray:
+        """``rows`` as int64 indices (:meth:`reset_rows`), else ``ValueError``."""
+        n = self.num_envs
+        try:
+            values = np.asarray(rows)
+        except (TypeError, ValueError):  # ragged nesting
+            values = None
+        if values is not None and values.ndim == 1:
+            if values.dtype == np.bool_ and values.size == n:
+                return np.flatnonzero(values)
+            if not values.size:
+                return _NO_ROWS
+            if values.dtype.kind in "iu" and values.min() >= 0 and values.max() < n:
+                indices = values.astype(np.int64)
+                if np.unique(indices).size == indices.size:
+                    return indices
+        raise ValueError(
+            f"rows must be distinct integer indices in [0, {n - 1}] or a boolean mask of shape ({n},), got {rows!r}"
+        )
 
     def _autoreset(self, rows: np.ndarray) -> None:
         rngs = [self._rngs[i] for i in rows]
@@ -164,6 +205,9 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
 
     def step(self, actions: np.ndarray):
         core = self.core
+        if self.closed or not core.started:
+            self._check_open()
+            raise gym.error.ResetNeeded("Cannot call step() before calling reset()")
         array = real_array(actions)
         if array.shape != self.action_space.shape:
             raise ValueError(f"{self._action_rule()}, got {actions!r}")
@@ -183,6 +227,12 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
 
     def _action_rule(self) -> str:
         return f"actions must be a finite array of shape {self.action_space.shape} of real numbers"
+
+    def _check_open(self) -> None:
+        if self.closed:  # as Gymnasium's AsyncVectorEnv
+            raise gym.error.ClosedEnvironmentError(
+                f"Trying to operate on `{type(self).__name__}`, after a call to `close()`."
+            )
 
     def _infos(self) -> dict[str, Any]:
         return _with_masks(self.core.batch_info(self.core.terminations()), self._every_row)

@@ -305,6 +305,13 @@ def test_actions_that_are_not_real_numbers_raise(bad):
         env.step(good)
 
 
+def test_step_before_reset_raises_reset_needed():
+    from hv_envs.envs import HypersonicEnv
+
+    with pytest.raises(gym.error.ResetNeeded, match=r"Cannot call env.step\(\) before calling env.reset\(\)"):
+        HypersonicEnv().step(ZERO)
+
+
 def test_out_of_range_action_is_clipped():
     env = gym.make("HypersonicSensorFault-v0", scenario="nominal")
     env.reset(seed=0)

@@ -358,6 +358,61 @@ def _assert_unchanged(kept, venv):
         np.testing.assert_array_equal(before, now)
 
 
+def test_reset_rows_takes_a_boolean_mask_or_distinct_integer_indices():
+    from hv_envs.core.kernel import RowInt
+
+    venv = _vector(scenario="nominal")
+    venv.reset(seed=0)
+    for _ in range(3):
+        venv.step(np.zeros((4, 2), dtype=np.float32))
+    steps = venv.unwrapped.core.ints[:, RowInt.STEPS]
+    obs = venv.unwrapped.reset_rows(np.array([False, False, False, True]))  # the mask's rows, not rows 0 and 1
+    assert steps.tolist() == [3, 3, 3, 0]
+    np.testing.assert_array_equal(obs, venv.unwrapped.core.obs)
+    venv.unwrapped.reset_rows(np.array([2, 0], dtype=np.uint8))
+    assert steps.tolist() == [0, 3, 0, 0]
+
+
+@pytest.mark.parametrize("rows", [[], np.zeros(0, dtype=np.int64), ()])
+def test_reset_rows_without_rows_resets_nothing(rows):
+    venv = _vector()
+    venv.reset(seed=0)
+    venv.step(np.zeros((4, 2), dtype=np.float32))
+    kept = _row_state(venv)
+    np.testing.assert_array_equal(venv.unwrapped.reset_rows(rows), kept[3])
+    _assert_unchanged(kept, venv)
+
+
+@pytest.mark.parametrize("rows", [[5], [-1], [0.5], [1.0], [1, 1], [True, False], [[0]], ["0"], 2, None])
+def test_reset_rows_refuses_anything_else(rows):
+    venv = _vector()
+    venv.reset(seed=0)
+    kept = _row_state(venv)
+    with pytest.raises(ValueError, match=r"rows must be distinct integer indices in \[0, 3\] or a boolean mask of"):
+        venv.unwrapped.reset_rows(rows)
+    _assert_unchanged(kept, venv)
+
+
+def test_step_and_reset_rows_before_reset_raise_reset_needed():
+    venv = _vector()
+    with pytest.raises(gym.error.ResetNeeded, match="before calling reset"):
+        venv.step(np.zeros((4, 2), dtype=np.float32))
+    with pytest.raises(gym.error.ResetNeeded, match="before calling reset"):
+        venv.unwrapped.reset_rows([0])
+
+
+def test_a_closed_vector_env_refuses_to_step_or_reset():
+    venv = _vector()
+    venv.reset(seed=0)
+    venv.close()
+    assert venv.unwrapped.closed
+    calls = (lambda: venv.step(np.zeros((4, 2))), lambda: venv.reset(seed=0), lambda: venv.unwrapped.reset_rows([0]))
+    for call in calls:
+        with pytest.raises(gym.error.ClosedEnvironmentError, match="after a call to `close\\(\\)`"):
+            call()
+    venv.close()  # closing twice is allowed (Gymnasium's VectorEnv.close)
+
+
 def test_the_actions_of_resetting_rows_are_not_checked_and_the_message_names_the_first_bad_live_row():
     venv = _vector(2, scenario="nominal")
     venv.reset(seed=0, options={"rows": [{"episode_s": 0.1}, None]})
@@ -384,3 +439,12 @@ def test_vector_actions_must_be_real_numbers(actions):
         venv.step(actions)
     _assert_unchanged(kept, venv)
     venv.step([[0, 1], [0.5, np.float32(-0.5)]])  # any real array-like of the shape
+
+
+def test_thread_and_env_counts_may_be_numpy_integers_not_bools():
+    venv = _vector(np.int64(3), num_threads=np.int64(1))
+    assert venv.unwrapped.num_envs == 3 and type(venv.unwrapped.num_threads) is int
+    with pytest.raises(ValueError, match="num_threads must be an integer in .*, got True"):
+        _vector(3, num_threads=True)
+    with pytest.raises(ValueError, match="num_envs must be a positive integer, got "):
+        _vector(np.True_)
