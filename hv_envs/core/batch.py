@@ -198,6 +198,32 @@ class BatchCore:
             self._sched_t = np.concatenate([self._sched_t, np.full((n, n_levels - k), np.inf)], axis=1)
             self._sched_lv = np.concatenate([self._sched_lv, np.zeros((n, n_levels - k, 2))], axis=1)
 
+    def _plans(
+        self,
+        rngs: Sequence[np.random.Generator],
+        base: Scenario,
+        options: Sequence[dict[str, Any] | None],
+        sampler: EpisodeSampler | None,
+    ) -> list[EpisodePlan]:
+        """Each row's plan: its options resolved, or the sampler's, drawn from a seed the row's generator gives.
+
+        If any plan fails, the generators the sampler drew from are put back as they were.
+        """
+        sampled = sampler is not None
+        plans = [None if opts is None and sampled else self.resolve(base, opts) for opts in options]
+        drawing = [k for k, plan in enumerate(plans) if plan is None]
+        if not drawing:
+            return plans
+        states = [rngs[k].bit_generator.state for k in drawing]
+        try:
+            for k in drawing:
+                plans[k] = self.resolve(base, sampler(np.random.default_rng(int(rngs[k].bit_generator.random_raw()))))
+        except BaseException:
+            for k, state in zip(drawing, states, strict=True):
+                rngs[k].bit_generator.state = state
+            raise
+        return plans
+
     def reset_rows(
         self,
         rows: Sequence[int],
@@ -209,14 +235,11 @@ class BatchCore:
         """Start a new episode in each of ``rows``, drawing from its generator (module docstring).
 
         ``options[k]`` overrides the episode of ``rows[k]`` (``None``: the sampler's draw if a
-        sampler is given, else ``base``).
+        sampler is given, else ``base``). Bad options raise ``ValueError`` before anything
+        changes, the generators included.
         """
         rows = np.asarray(rows, dtype=np.int64)
-        plans = []
-        for rng, opts in zip(rngs, options, strict=True):
-            if opts is None and sampler is not None:
-                opts = sampler(np.random.default_rng(int(rng.bit_generator.random_raw())))
-            plans.append(self.resolve(base, opts))
+        plans = self._plans(rngs, base, options, sampler)  # the only step that may fail: nothing has changed yet
         roots = np.array([rng.bit_generator.random_raw(2) for rng in rngs], dtype=np.uint64).reshape(-1, 2)
         self._ensure_capacity(max(p.faults.n_slots for p in plans), max(len(p.times_s) for p in plans))
         self.keys[rows] = roots[:, 0]

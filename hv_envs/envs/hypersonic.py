@@ -231,8 +231,13 @@ class HypersonicEnv(TaskView, gym.Env[np.ndarray, np.ndarray]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        kept = self._np_random, self._np_random_seed
         super().reset(seed=seed)
-        self.core.reset_rows([0], [self.np_random], self._base, [options or None], self.episode_sampler)
+        try:
+            self.core.reset_rows([0], [self.np_random], self._base, [options or None], self.episode_sampler)
+        except Exception:  # bad options: the generator stays the one the running episode draws from
+            self._np_random, self._np_random_seed = kept
+            raise
         info = self.core.row_info(0)
         if self.render_mode is not None:
             self._chart = _new_chart(self, [f["onset_s"] for f in info["faults"]])

@@ -143,12 +143,10 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
                 raise ValueError(f"seed must be None, an int or a list of {self.num_envs} seeds, got {seed!r}")
             seeds = list(seed)
         row_options = self._row_options(options)
-        for i, s in enumerate(seeds):
-            if s is not None:
-                # the generator a single env seeded with s has (Gymnasium's seeding.np_random)
-                self._rngs[i], _ = gym.utils.seeding.np_random(s)
-        rows = np.arange(self.num_envs)
-        self.core.reset_rows(rows, self._rngs, self._base, row_options, self.episode_sampler)
+        # the generator a single env seeded with s has (Gymnasium's seeding.np_random); kept only if the reset succeeds
+        rngs = [rng if s is None else _seeded(s) for rng, s in zip(self._rngs, seeds, strict=True)]
+        self.core.reset_rows(np.arange(self.num_envs), rngs, self._base, row_options, self.episode_sampler)
+        self._rngs = rngs
         self._needs_reset[:] = False
         return self.core.obs.copy(), self._infos()
 
@@ -236,6 +234,10 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
 
     def _infos(self) -> dict[str, Any]:
         return _with_masks(self.core.batch_info(self.core.terminations()), self._every_row)
+
+
+def _seeded(seed: int) -> np.random.Generator:
+    return gym.utils.seeding.np_random(seed)[0]
 
 
 def _renamed(episode: dict[str, Any]) -> dict[str, Any]:

@@ -312,6 +312,20 @@ def test_step_before_reset_raises_reset_needed():
         HypersonicEnv().step(ZERO)
 
 
+def test_a_failed_reset_keeps_the_generator_and_the_episode():
+    env, twin = (gym.make("HypersonicSensorFault-v0", scenario="seed001_sensor_gain") for _ in range(2))
+    for e in (env, twin):
+        e.reset(seed=0)
+        e.step(ZERO)
+    kept = env.unwrapped.core.floats.copy()
+    with pytest.raises(ValueError, match="scenario='bogus'"):
+        env.reset(seed=4, options={"scenario": "bogus"})
+    np.testing.assert_array_equal(env.unwrapped.core.floats, kept)
+    assert env.unwrapped.np_random_seed == 0
+    assert env.step(ZERO)[0].tolist() == twin.step(ZERO)[0].tolist()
+    assert [f["value"] for f in env.reset()[1]["faults"]] == [f["value"] for f in twin.reset()[1]["faults"]]
+
+
 def test_out_of_range_action_is_clipped():
     env = gym.make("HypersonicSensorFault-v0", scenario="nominal")
     env.reset(seed=0)

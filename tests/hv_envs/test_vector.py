@@ -448,3 +448,40 @@ def test_thread_and_env_counts_may_be_numpy_integers_not_bools():
         _vector(3, num_threads=True)
     with pytest.raises(ValueError, match="num_envs must be a positive integer, got "):
         _vector(np.True_)
+
+
+class _FailingSampler:
+    """Draws valid options until its ``fail_at``-th call, which returns an unknown scenario."""
+
+    def __init__(self):
+        self.calls, self.fail_at = 0, None
+
+    def __call__(self, rng):
+        self.calls += 1
+        return {"scenario": "bogus" if self.calls == self.fail_at else "seed001_sensor_gain", "episode_s": 1.0}
+
+
+@pytest.mark.parametrize("failure", ["options", "sampler"])
+def test_a_failed_reset_changes_nothing_generators_included(failure):
+    # the twin does not try the failed reset: both must then fly the same unseeded episodes
+    samplers = [_FailingSampler(), _FailingSampler()] if failure == "sampler" else [None, None]
+    venv, twin = (_vector(3, scenario="seed001_sensor_gain", episode_sampler=s) for s in samplers)
+    for env in (venv, twin):
+        env.reset(seed=0)
+        env.step(np.zeros((3, 2), dtype=np.float32))
+    kept = _row_state(venv)
+    if failure == "sampler":
+        samplers[0].fail_at = samplers[0].calls + 3  # rows 0 and 1 draw their options, row 2's fail
+        with pytest.raises(ValueError, match="scenario='bogus'"):
+            venv.reset()
+        samplers[0].calls, samplers[0].fail_at = samplers[0].calls - 3, None
+    else:
+        with pytest.raises(ValueError, match="scenario='bogus'"):
+            venv.reset(seed=5, options={"rows": [None, None, {"scenario": "bogus"}]})
+    _assert_unchanged(kept, venv)
+    for env in (venv, twin):
+        env.step(np.zeros((3, 2), dtype=np.float32))
+    obs, info = venv.reset()
+    twin_obs, twin_info = twin.reset()
+    np.testing.assert_array_equal(obs, twin_obs)
+    np.testing.assert_array_equal(info["faults"]["value"], twin_info["faults"]["value"])
