@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from scipy.linalg import expm
 
@@ -25,10 +26,21 @@ from hv_envs.faults import FaultSpec, Scenario, get_scenario
 from hv_envs.models.crm import RigidState
 from hv_envs.tasks import DISTURBANCE_PRESETS, Command, Disturbance, disturbance_args
 
-__all__ = ["RESET_OPTIONS", "EpisodePlan", "EpisodeSampler", "prefilter_coefficients", "resolve_scenario"]
+__all__ = [
+    "MAX_EPISODE_STEPS",
+    "RESET_OPTIONS",
+    "EpisodePlan",
+    "EpisodeSampler",
+    "prefilter_coefficients",
+    "resolve_scenario",
+]
 
 #: Keys a ``reset(options=...)`` may carry for one episode.
 RESET_OPTIONS = ("scenario", "faults", "command", "disturbance", "episode_s")
+
+#: Longest episode, in control periods: up to 2**53 every step count is exact as a float64, so the
+#: kernel's time ``steps * control_dt`` moves on at every step (and the count is an int64).
+MAX_EPISODE_STEPS = 2**53
 
 #: ``sampler(rng) -> options``: draws one episode's reset options from a numpy Generator.
 EpisodeSampler = Callable[[np.random.Generator], dict[str, Any]]
@@ -47,6 +59,52 @@ def prefilter_coefficients(zeta: float, omega_n: float, dt: float) -> tuple[floa
     block[1, 2] = omega_n**2
     phi = expm(block * dt)
     return (*phi[:2, :2].ravel().tolist(), *phi[:2, 2].tolist())
+
+
+def _episode_steps(duration_s: float, control_dt: float) -> int:
+    """The episode length in control steps: ``duration_s / control_dt`` rounded.
+
+    Raises
+    ------
+    ValueError
+        If ``duration_s`` is shorter than one control period, or longer than
+        :data:`MAX_EPISODE_STEPS` of them.
+    """
+    periods = duration_s / control_dt
+    if periods < 1.0 - 1e-9:  # the tolerance forgives round-off in a duration computed as a multiple of control_dt
+        raise ValueError(
+            f"episode_s={duration_s!r} is not allowed; allowed: at least one control period "
+            f"(control_dt={control_dt!r} s)"
+        )
+    if periods > MAX_EPISODE_STEPS:
+        raise ValueError(
+            f"episode_s={duration_s!r} is not allowed; allowed: at most 2**53 control periods "
+            f"({MAX_EPISODE_STEPS * control_dt:.6g} s at control_dt={control_dt!r} s), the longest episode whose "
+            "step count is exact in float64 time"
+        )
+    return round(periods)
+
+
+def _warn_unreachable_faults(faults: Sequence[FaultSpec], control_dt: float, end_s: float) -> None:
+    """Warn about faults that act at no step, or at one step at most.
+
+    A fault whose earliest onset is at or after the episode's end ``end_s`` never fires; one
+    that lasts less than one control period falls between the steps, or on one of them. The
+    warning is Gymnasium's (``gymnasium.logger.warn``), as the env's others: ``gym.logger.set_level``
+    silences it, and it goes through :mod:`warnings`, so its filters apply.
+    """
+    for i, spec in enumerate(faults):
+        name = f"fault {i} ({spec.target} {spec.channel} {spec.kind})"
+        drawn = spec.onset_range_s is not None
+        earliest = spec.onset_range_s[0] if drawn else spec.onset_s
+        if earliest >= end_s:
+            onset = f"onset_range_s={spec.onset_range_s!r}" if drawn else f"onset_s={spec.onset_s!r}"
+            gym.logger.warn(f"{name}: {onset} is at or after the episode's end ({end_s:g} s); it never fires")
+        if spec.duration_s is not None and spec.duration_s < control_dt:
+            gym.logger.warn(
+                f"{name}: duration_s={spec.duration_s!r} is shorter than one control period "
+                f"(control_dt={control_dt!r} s); it acts at one step or at none"
+            )
 
 
 def _positive(name: str, value: Any) -> float:
@@ -123,7 +181,7 @@ class EpisodePlan:
     disturbance : ndarray, shape (6,)
         :func:`hv_envs.tasks.disturbance_args`.
     max_steps : int
-        Episode length in control steps.
+        Episode length in control steps: the duration over ``control_dt``, rounded.
     """
 
     scenario: Scenario
@@ -142,6 +200,8 @@ class EpisodePlan:
             vehicle.name,
         )  # fmt: skip
         command = scenario.command
+        max_steps = _episode_steps(scenario.duration_s, config.control_dt)
+        _warn_unreachable_faults(scenario.faults, config.control_dt, max_steps * config.control_dt)
         return cls(
             scenario=scenario,
             faults=template,
@@ -149,7 +209,7 @@ class EpisodePlan:
             levels=None if command.random else np.column_stack((command.h_ft, command.V_ftps)).astype(float),
             prefilter=prefilter_coefficients(command.zeta, command.omega_n, config.control_dt),
             disturbance=disturbance_args(scenario.disturbance, float(trim.x[RigidState.V])),
-            max_steps=max(1, round(scenario.duration_s / config.control_dt)),
+            max_steps=max_steps,
         )
 
     def draw_levels(self, command_seed: int) -> np.ndarray:

@@ -246,6 +246,9 @@ def test_truncation_at_episode_length():
         ({"reward_weights": {"speed": 1.0}}, "reward_weights got unknown keys"),
         ({"disturbance": "storm"}, "disturbance='storm'"),
         ({"episode_s": -5}, "episode_s"),
+        ({"episode_s": 1e20}, r"episode_s=1e\+20 is not allowed; allowed: at most 2\*\*53 control periods"),
+        ({"episode_s": 0.049}, r"episode_s=0.049 is not allowed; allowed: at least one control period"),
+        ({"control_dt": 0.1, "episode_s": 0.05}, r"episode_s=0.05 is not allowed; allowed: at least one control"),
         ({"render_mode": "ansi"}, "render_mode='ansi'"),
         # each at construction, naming the parameter, not a NaN reward or a TypeError at a step
         ({"reward_weights": {"h": float("nan")}}, "reward_weights.h must be a finite number >= 0"),
@@ -324,6 +327,42 @@ def test_a_failed_reset_keeps_the_generator_and_the_episode():
     assert env.unwrapped.np_random_seed == 0
     assert env.step(ZERO)[0].tolist() == twin.step(ZERO)[0].tolist()
     assert [f["value"] for f in env.reset()[1]["faults"]] == [f["value"] for f in twin.reset()[1]["faults"]]
+
+
+def test_an_episode_of_one_control_period_truncates_after_one_step():
+    env = gym.make("HypersonicSensorFault-v0", episode_s=0.05)
+    env.reset(seed=0)
+    assert env.step(ZERO)[3]
+
+
+def _bias(**fields):
+    return {"target": "sensor", "channel": "h", "kind": "bias", "magnitude": 10.0, **fields}
+
+
+@pytest.mark.parametrize(
+    ("fault", "match"),
+    [
+        (_bias(onset_s=10.0), r"fault 0 \(sensor h bias\): onset_s=10.0 is at or after the episode's end \(10 s\)"),
+        (_bias(onset_s=12.0), "it never fires"),
+        (_bias(onset_range_s=(10.0, 20.0)), r"onset_range_s=\(10.0, 20.0\) is at or after the episode's end"),
+        (_bias(duration_s=1e-9), r"duration_s=1e-09 is shorter than one control period \(control_dt=0.05 s\)"),
+    ],
+)
+def test_faults_that_cannot_act_warn(fault, match):
+    with pytest.warns(UserWarning, match=match):
+        gym.make("HypersonicSensorFault-v0", faults=[fault], episode_s=10.0)
+    env = gym.make("HypersonicSensorFault-v0", episode_s=20.0)
+    with pytest.warns(UserWarning, match=match.replace("fault 0", "fault 1")):
+        env.reset(options={"faults": [_bias(), fault], "episode_s": 10.0})
+
+
+@pytest.mark.parametrize(
+    "fault", [_bias(onset_s=9.95), _bias(onset_range_s=(5.0, 20.0)), _bias(duration_s=0.05), _bias(ramp_s=1e-9)]
+)
+def test_faults_that_act_at_a_step_do_not_warn(fault):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        gym.make("HypersonicSensorFault-v0", faults=[fault], episode_s=10.0).reset(seed=0)
 
 
 def test_out_of_range_action_is_clipped():

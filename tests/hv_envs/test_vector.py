@@ -242,6 +242,7 @@ def _fly_side_by_side(env_id, n, seed, steps, row_options, **kwargs):
     return resets
 
 
+@pytest.mark.filterwarnings("ignore:.*it never fires:UserWarning")  # the short rows end before the late onsets
 @pytest.mark.parametrize("env_id", ["HypersonicSensorFault-v0", "FlexibleHypersonicActuatorFault-v0"])
 def test_every_fault_kind_equals_single_envs_through_autoresets_of_other_rows(env_id):
     # rows of different lengths reset at different steps; noise and random walks must not shift
