@@ -24,7 +24,17 @@ import numpy as np
 from hv_envs.core.config import OBS_LIMIT, Departure, RewardTerm, TaskConfig
 from hv_envs.core.episode import EpisodePlan, EpisodeSampler, check_options, resolve_scenario
 from hv_envs.core.faults import N_FLOAT, N_INT, FaultFloat, FaultInt
-from hv_envs.core.kernel import CfgFloat, CfgInt, RowFloat, RowInt, draw_rows, observe_rows, step_rows, step_rows_serial
+from hv_envs.core.kernel import (
+    CfgFloat,
+    CfgInt,
+    Prefilter,
+    RowFloat,
+    RowInt,
+    draw_rows,
+    observe_rows,
+    step_rows,
+    step_rows_serial,
+)
 from hv_envs.faults import Scenario
 from hv_envs.models.kernels import get_num_threads, set_num_threads
 
@@ -39,6 +49,7 @@ _FAULT_INFO_COLUMNS = [FaultFloat.ONSET, FaultFloat.SEVERITY, FaultFloat.VALUE]
 _COMMAND = slice(int(RowFloat.LEVEL_H), int(RowFloat.LEVEL_V) + 1)
 _REFERENCE = slice(int(RowFloat.REF_H), int(RowFloat.REF_V) + 1, 2)
 _REFERENCE_RATE = slice(int(RowFloat.REF_H_DOT), int(RowFloat.REF_V_DOT) + 1, 2)
+_REFERENCE_ACCELERATION = slice(int(RowFloat.REF_ACC_H), int(RowFloat.REF_ACC_V) + 1)
 _U_COMMANDED = slice(int(RowFloat.U_CMD0), int(RowFloat.U_CMD1) + 1)
 _U_APPLIED = slice(int(RowFloat.U_APP0), int(RowFloat.U_APP1) + 1)
 _TIME, _DEPARTURE = int(RowFloat.TIME), int(RowInt.DEPARTURE)
@@ -62,6 +73,7 @@ def _config_arrays(config: TaskConfig) -> tuple[np.ndarray, np.ndarray]:
     ci[CfgInt.ACTION_MODE] = ACTION_MODES.index(config.action_mode)
     ci[CfgInt.REFERENCE_RATE] = int(config.reference_rate)
     ci[CfgInt.OUTPUT_RATES] = int(config.output_rates)
+    ci[CfgInt.REFERENCE_ACCELERATION] = int(config.reference_acceleration)
     cf = np.zeros(len(CfgFloat))
     cf[CfgFloat.CONTROL_DT], cf[CfgFloat.SIM_DT] = config.control_dt, config.sim_dt
     cf[CfgFloat.LEVEL_TOL] = 1e-9 * config.control_dt  # a level starting "at" a step's time counts
@@ -150,7 +162,7 @@ class BatchCore:
         self._labels = np.full((3, n, 0), "", dtype=object)  # target, channel, kind per slot
         self._sched_t = np.full((n, 1), np.inf)
         self._sched_lv = np.zeros((n, 1, 2))
-        self._pf = np.zeros((n, 6))
+        self._pf = np.zeros((n, len(Prefilter)))
         self._dist = np.zeros((n, 6))
         self.plans: list[EpisodePlan | None] = [None] * n
         self.started = False
@@ -276,8 +288,8 @@ class BatchCore:
         draw_rows(rows, self._fi, self._ff, self.keys)
         self._static_faults = None
         observe_rows(
-            rows, self.x, self.floats, self.measured, self.obs, self._fi, self._ff, self.keys, self._ci, self._cf,
-            self._x_trim, self._inv_scales,
+            rows, self.x, self.floats, self.measured, self.obs, self._fi, self._ff, self.keys, self._sched_t,
+            self._sched_lv, self._pf, self._ci, self._cf, self._x_trim, self._inv_scales,
         )  # fmt: skip
         self.started = True
 
@@ -322,6 +334,7 @@ class BatchCore:
             "command": fl[_COMMAND],
             "reference": fl[_REFERENCE],
             "reference_rate": fl[_REFERENCE_RATE],
+            "reference_acceleration": fl[_REFERENCE_ACCELERATION],
             "u_commanded": fl[_U_COMMANDED],
             "u_applied": fl[_U_APPLIED],
             "faults": [
@@ -382,6 +395,7 @@ class BatchCore:
             "command": fl[:, _COMMAND],
             "reference": fl[:, _REFERENCE],
             "reference_rate": fl[:, _REFERENCE_RATE],
+            "reference_acceleration": fl[:, _REFERENCE_ACCELERATION],
             "u_commanded": fl[:, _U_COMMANDED],
             "u_applied": fl[:, _U_APPLIED],
             "faults": self.fault_arrays(),

@@ -198,9 +198,10 @@ class ObservationLayout:
     Blocks, in order: ``meas_*`` (the measured states, deviations from trim), ``ref_h``,
     ``ref_V``, ``err_h``, ``err_V``, then ``int_err_h``, ``int_err_V`` unless the integral is
     ``"none"``, then ``last_action_*`` if requested (with incremental actions: the current
-    normalized input), then ``ref_rate_h``, ``ref_rate_V`` (the prefilter's rates) and
-    ``meas_rate_h``, ``meas_rate_V`` (the measured outputs' change over the last control period
-    / ``control_dt``) if requested. ``obs = value / scale``, clipped to ``+/- OBS_LIMIT``.
+    normalized input), then ``ref_rate_h``, ``ref_rate_V`` (the prefilter's rates),
+    ``ref_acc_h``, ``ref_acc_V`` (its accelerations) and ``meas_rate_h``, ``meas_rate_V`` (the
+    measured outputs' change over the last control period / ``control_dt``) if requested.
+    ``obs = value / scale``, clipped to ``+/- OBS_LIMIT``.
     """
 
     names: tuple[str, ...]
@@ -216,6 +217,7 @@ class ObservationLayout:
         include_last_action: bool,
         reference_rate: bool = False,
         output_rates: bool = False,
+        reference_acceleration: bool = False,
     ) -> ObservationLayout:
         scales = vehicle.state_scales
         names = vehicle.state_names
@@ -232,6 +234,8 @@ class ObservationLayout:
             blocks += [(f"last_action_{n}", 1.0) for n in vehicle.input_names]
         if reference_rate:
             blocks += [(f"ref_rate_{names[i]}", scales[i] / RATE_SCALE_S) for i in outputs]
+        if reference_acceleration:
+            blocks += [(f"ref_acc_{names[i]}", scales[i] / RATE_SCALE_S**2) for i in outputs]
         if output_rates:
             blocks += [(f"meas_rate_{names[i]}", scales[i] / RATE_SCALE_S) for i in outputs]
         return cls(tuple(n for n, _ in blocks), tuple(float(s) for _, s in blocks), measured)
@@ -270,6 +274,7 @@ class TaskConfig:
     include_last_action: bool
     reference_rate: bool
     output_rates: bool
+    reference_acceleration: bool
     action_mode: str
     action_rate_per_s: float
     plant: str
@@ -291,6 +296,7 @@ class TaskConfig:
         include_last_action: bool = False,
         reference_rate: bool = False,
         output_rates: bool = False,
+        reference_acceleration: bool = False,
         action_mode: str = "absolute",
         action_rate_per_s: float = 2.0,
         plant: str = "nonlinear",
@@ -327,6 +333,7 @@ class TaskConfig:
         include_last_action = _flag("include_last_action", include_last_action)
         reference_rate = _flag("reference_rate", reference_rate)
         output_rates = _flag("output_rates", output_rates)
+        reference_acceleration = _flag("reference_acceleration", reference_acceleration)
         action_mode = _choice("action_mode", action_mode, ACTION_MODES)
         action_rate_per_s = _number("action_rate_per_s", action_rate_per_s, lower=0.0, strict=True)
         # an incremental action moves the input: the agent must see where it is
@@ -340,6 +347,10 @@ class TaskConfig:
         )
         half.setflags(write=False)
         sim_dt = control_dt / n_substeps
+        layout = ObservationLayout.build(
+            vehicle_obj, observation, integral, include_last_action, reference_rate, output_rates,
+            reference_acceleration,
+        )  # fmt: skip
         return cls(
             vehicle=vehicle_obj,
             trim_point=trim,
@@ -354,6 +365,7 @@ class TaskConfig:
             include_last_action=include_last_action,
             reference_rate=reference_rate,
             output_rates=output_rates,
+            reference_acceleration=reference_acceleration,
             action_mode=action_mode,
             action_rate_per_s=action_rate_per_s,
             plant=plant,
@@ -363,9 +375,7 @@ class TaskConfig:
             ),
             envelope=_dataclass_from(Envelope, envelope, "envelope"),
             action_half_range=half,
-            layout=ObservationLayout.build(
-                vehicle_obj, observation, integral, include_last_action, reference_rate, output_rates
-            ),
+            layout=layout,
         )
 
 

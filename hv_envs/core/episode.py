@@ -176,8 +176,9 @@ class EpisodePlan:
         Start time of each command level.
     levels : ndarray, shape (K, 2) or None
         ``[dh ft, dV ft/s]`` per level; ``None`` when the command draws them per episode.
-    prefilter : tuple of 6 floats
-        :func:`prefilter_coefficients` of the command.
+    prefilter : tuple of 8 floats
+        The columns of :class:`hv_envs.core.kernel.Prefilter`: :func:`prefilter_coefficients` of
+        the command, then ``wn^2`` ((rad/s)^2) and ``2 zeta wn`` (rad/s).
     disturbance : ndarray, shape (6,)
         :func:`hv_envs.tasks.disturbance_args`.
     max_steps : int
@@ -207,7 +208,11 @@ class EpisodePlan:
             faults=template,
             times_s=np.asarray(command.times_s, dtype=float),
             levels=None if command.random else np.column_stack((command.h_ft, command.V_ftps)).astype(float),
-            prefilter=prefilter_coefficients(command.zeta, command.omega_n, config.control_dt),
+            prefilter=(
+                *prefilter_coefficients(command.zeta, command.omega_n, config.control_dt),
+                command.omega_n**2,
+                2.0 * command.zeta * command.omega_n,
+            ),
             disturbance=disturbance_args(scenario.disturbance, float(trim.x[RigidState.V])),
             max_steps=max_steps,
         )

@@ -3,12 +3,14 @@
 Per row and control period: clip the action, map it to the commanded input, apply the actuator
 faults (at the start of the step), clip to the physical limits, integrate (RK4 sub-steps of the
 nonlinear model or of the trim linearization), advance the random walks, hold the command level
-in force at the start of the step and advance the prefilter, check the envelope, score the TRUE
-tracking errors, and — unless the vehicle departed — measure through the sensor faults, update
-the error integral and write the observation. A departed row keeps its last observation.
+in force at the start of the step, advance the prefilter and take its acceleration at the step's
+end (with the level in force from then on), check the envelope, score the TRUE tracking errors,
+and — unless the vehicle departed — measure through the sensor faults, update the error integral
+and write the observation. A departed row keeps its last observation.
 
 Row state lives in two arrays with named columns: :class:`RowInt` and :class:`RowFloat`.
-Configuration is in :class:`CfgInt` / :class:`CfgFloat` arrays built once per env.
+Configuration is in :class:`CfgInt` / :class:`CfgFloat` arrays built once per env; each row's
+prefilter in a :class:`Prefilter` row (every row carries its own scenario's command).
 """
 
 from __future__ import annotations
@@ -29,7 +31,17 @@ from hv_envs.models.kernels import (
     prange,
 )
 
-__all__ = ["CfgFloat", "CfgInt", "RowFloat", "RowInt", "draw_rows", "observe_rows", "step_rows", "step_rows_serial"]
+__all__ = [
+    "CfgFloat",
+    "CfgInt",
+    "Prefilter",
+    "RowFloat",
+    "RowInt",
+    "draw_rows",
+    "observe_rows",
+    "step_rows",
+    "step_rows_serial",
+]
 
 
 class RowInt(IntEnum):
@@ -62,6 +74,8 @@ class RowFloat(IntEnum):
     RATE_Y_H = 16  # measured outputs' change over the last control period / control_dt
     RATE_Y_V = 17
     TIME = 18  # STEPS * control_dt (s), kept here so that the info's copy of this block carries it
+    REF_ACC_H = 19  # prefilter acceleration at TIME, with the command level in force from TIME on
+    REF_ACC_V = 20
 
 
 class CfgInt(IntEnum):
@@ -80,6 +94,7 @@ class CfgInt(IntEnum):
     ACTION_MODE = 10  # index into config.ACTION_MODES
     REFERENCE_RATE = 11  # observe the prefilter's rates
     OUTPUT_RATES = 12  # observe the measured outputs' rates
+    REFERENCE_ACCELERATION = 13  # observe the prefilter's accelerations
 
 
 class CfgFloat(IntEnum):
@@ -112,6 +127,19 @@ class CfgFloat(IntEnum):
     W_ACTION_RATE = 24
     W_DEPARTURE_LUMP = 25
     ACTION_STEP = 26  # largest change of the normalized input per control period (incremental actions)
+
+
+class Prefilter(IntEnum):
+    """Columns of a row's prefilter ``wn^2 / (s^2 + 2 zeta wn s + wn^2)`` per channel, ``z = [y, y_dot]``."""
+
+    AD00 = 0  # z[k+1] = Ad z[k] + Bd level (exact zero-order hold over a control period)
+    AD01 = 1
+    AD10 = 2
+    AD11 = 3
+    BD0 = 4
+    BD1 = 5
+    WN2 = 6  # wn^2 (rad/s)^2: y_ddot = WN2 (level - y) - TWO_ZETA_WN y_dot
+    TWO_ZETA_WN = 7  # 2 zeta wn, rad/s
 
 
 # plain ints: numba types a function that returns IntEnum members of different values poorly
@@ -219,9 +247,34 @@ def _observe_row(mr, rf, fi, ff, x_trim, ci, cf, inv_scales, obs):
         obs[c] = _clip(rf[RowFloat.REF_H_DOT] * inv_scales[c], limit)
         obs[c + 1] = _clip(rf[RowFloat.REF_V_DOT] * inv_scales[c + 1], limit)
         c += 2
+    if ci[CfgInt.REFERENCE_ACCELERATION]:
+        obs[c] = _clip(rf[RowFloat.REF_ACC_H] * inv_scales[c], limit)
+        obs[c + 1] = _clip(rf[RowFloat.REF_ACC_V] * inv_scales[c + 1], limit)
+        c += 2
     if ci[CfgInt.OUTPUT_RATES]:
         obs[c] = _clip(rf[RowFloat.RATE_Y_H] * inv_scales[c], limit)
         obs[c + 1] = _clip(rf[RowFloat.RATE_Y_V] * inv_scales[c + 1], limit)
+
+
+# Row r of the schedule is indexed in place, not sliced: a slice is an array view, reference counted
+# (atomically inside the parallel loop), and these run for every row at every step.
+@njit(cache=True, inline="always")
+def _level_index(sched_t, r, t, tol):
+    """Index of row ``r``'s command level in force from time ``t`` on (-1 before the first one starts)."""
+    k = -1
+    for j in range(sched_t.shape[1]):
+        if t + tol >= sched_t[r, j]:
+            k = j
+    return k
+
+
+@njit(cache=True, inline="always")
+def _reference_acceleration(rfr, pc, sched_lv, r, k):
+    """Write the prefilter's acceleration at its current state, row ``r``'s level ``k`` from now on."""
+    for c in range(2):
+        level = sched_lv[r, k, c] if k >= 0 else 0.0
+        y, d = rfr[RowFloat.REF_H + 2 * c], rfr[RowFloat.REF_H_DOT + 2 * c]
+        rfr[RowFloat.REF_ACC_H + c] = pc[Prefilter.WN2] * (level - y) - pc[Prefilter.TWO_ZETA_WN] * d
 
 
 @njit(cache=True, inline="always")
@@ -284,17 +337,16 @@ def _step_row(r, actions, x, ri, rf, measured, obs, reward, terms, ended, fi, ff
     t = rfr[RowFloat.TIME] = step * dt
     advance_row(fir, ffr, key, step, dt)
     # the command level in force over the step, then one exact step of the prefilter
-    k = -1
-    for j in range(sched_t.shape[1]):
-        if t0 + cf[CfgFloat.LEVEL_TOL] >= sched_t[r, j]:
-            k = j
+    k = _level_index(sched_t, r, t0, cf[CfgFloat.LEVEL_TOL])
     pc = pf_coef[r]
     for c in range(2):
         level = sched_lv[r, k, c] if k >= 0 else 0.0
         rfr[RowFloat.LEVEL_H + c] = level
         y, d = rfr[RowFloat.REF_H + 2 * c], rfr[RowFloat.REF_H_DOT + 2 * c]
-        rfr[RowFloat.REF_H + 2 * c] = pc[0] * y + pc[1] * d + pc[4] * level
-        rfr[RowFloat.REF_H_DOT + 2 * c] = pc[2] * y + pc[3] * d + pc[5] * level
+        rfr[RowFloat.REF_H + 2 * c] = pc[Prefilter.AD00] * y + pc[Prefilter.AD01] * d + pc[Prefilter.BD0] * level
+        rfr[RowFloat.REF_H_DOT + 2 * c] = pc[Prefilter.AD10] * y + pc[Prefilter.AD11] * d + pc[Prefilter.BD1] * level
+    # the acceleration jumps at a switch: the level at t is the one the next step holds
+    _reference_acceleration(rfr, pc, sched_lv, r, _level_index(sched_t, r, t, cf[CfgFloat.LEVEL_TOL]))
     code = _departure(xr, cf, packed)
     rir[RowInt.DEPARTURE] = code
     ih, iv, limit = ci[CfgInt.I_H], ci[CfgInt.I_V], cf[CfgFloat.OBS_LIMIT]
@@ -388,10 +440,11 @@ def draw_rows(rows, fi, ff, keys):
 
 
 @njit(cache=True)
-def observe_rows(rows, x, rf, measured, obs, fi, ff, keys, ci, cf, x_trim, inv_scales):
-    """Measure and observe the freshly reset ``rows`` (time 0, step 0)."""
+def observe_rows(rows, x, rf, measured, obs, fi, ff, keys, sched_t, sched_lv, pf_coef, ci, cf, x_trim, inv_scales):
+    """Measure and observe the freshly reset ``rows`` (time 0, step 0, the prefilter at rest)."""
     for k in range(rows.shape[0]):
         r = rows[k]
+        _reference_acceleration(rf[r], pf_coef[r], sched_lv, r, _level_index(sched_t, r, 0.0, cf[CfgFloat.LEVEL_TOL]))
         _measure_row(x[r], measured[r], fi[r], ff[r], keys[r], 0, 0.0)
         rf[r, RowFloat.PREV_Y_H] = measured[r, ci[CfgInt.I_H]]
         rf[r, RowFloat.PREV_Y_V] = measured[r, ci[CfgInt.I_V]]

@@ -66,10 +66,16 @@ class HypersonicEnv(TaskView, gym.Env[np.ndarray, np.ndarray]):
     | 2 (optional) | integral of the tracking error (``integral``) | 10 s x the channel scale |
     | 2 (optional) | last normalized input ``a_n`` (``include_last_action=True``; always with incremental actions) | 1 |
     | 2 (optional) | reference rate ``dy_ref/dt`` (``reference_rate=True``): h, V | 100 ft/s, 10 ft/s^2 |
+    | 2 (optional) | reference acceleration (``reference_acceleration=True``): h, V | 10 ft/s^2, 1 ft/s^3 |
     | 2 (optional) | measured output rate, over one ``control_dt`` (``output_rates=True``): h, V | 100 ft/s, 10 ft/s^2 |
 
     Scales of the measured states: h 1000 ft, V 100 ft/s, alpha and theta 1 deg, q 1 deg/s,
     eta 0.1 ft, eta_dot 2 ft/s.
+    The reference acceleration is exact at the observation's time ``t``:
+    ``wn^2 (level - y_ref) - 2 zeta wn dy_ref/dt`` with the command level in force from ``t`` on
+    (the one the next step holds: at a command switch it jumps at the switch).
+    ``info["reference"]``, ``info["reference_rate"]`` and ``info["reference_acceleration"]``
+    carry the three, observed or not (ft, ft/s, ft/s^2 for h; ft/s, ft/s^2, ft/s^3 for V).
     ``integral="measured"`` (default) integrates the measured error, as a real controller can;
     a gain fault ``f`` on an output then makes the TRUE output settle at ``command / f``.
     ``integral="true_sensed"`` is seed 001's modelling: the integral of the TRUE error is a
@@ -128,6 +134,7 @@ class HypersonicEnv(TaskView, gym.Env[np.ndarray, np.ndarray]):
     | ``integral`` | ``"measured"`` | ``"measured"``, ``"true_sensed"`` or ``"none"`` |
     | ``include_last_action`` | ``False`` | append the last normalized input to the observation |
     | ``reference_rate`` | ``False`` | append the prefilter's rates (a feedforward) |
+    | ``reference_acceleration`` | ``False`` | append the prefilter's accelerations (after the rates) |
     | ``output_rates`` | ``False`` | append the measured outputs' rates |
     | ``action_mode`` | ``"absolute"`` | ``"absolute"`` or ``"incremental"`` (the action moves the input) |
     | ``action_rate_per_s`` | 2.0 | incremental actions: normalized input change per s at ``|a| = 1`` |
@@ -289,6 +296,7 @@ class HypersonicEnv(TaskView, gym.Env[np.ndarray, np.ndarray]):
             "include_last_action": task.include_last_action,
             "reference_rate": task.reference_rate,
             "output_rates": task.output_rates,
+            "reference_acceleration": task.reference_acceleration,
             "action_mode": task.action_mode,
             "action_rate_per_s": task.action_rate_per_s,
             "plant": task.plant,

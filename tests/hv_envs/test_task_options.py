@@ -115,7 +115,12 @@ def test_incremental_actions_move_the_input_at_the_rate_and_are_observed():
 
 
 @pytest.mark.parametrize(
-    "kwargs", [{"reference_rate": True, "output_rates": True}, {"action_mode": "incremental", "reward": "quadratic"}]
+    "kwargs",
+    [
+        {"reference_rate": True, "output_rates": True},
+        {"reference_rate": True, "reference_acceleration": True, "output_rates": True},
+        {"action_mode": "incremental", "reward": "quadratic"},
+    ],
 )
 def test_vector_env_equals_single_envs_with_the_options(kwargs):
     from tests.hv_envs.test_vector import assert_vector_equals_singles
@@ -131,9 +136,112 @@ def test_vector_env_equals_single_envs_with_the_options(kwargs):
         ({"action_rate_per_s": 0.0}, "action_rate_per_s must be a finite number > 0"),
         ({"reference_rate": 1}, "reference_rate must be True or False"),
         ({"output_rates": "yes"}, "output_rates must be True or False"),
+        ({"reference_acceleration": None}, "reference_acceleration must be True or False, got None"),
         ({"reward_weights": {"action_rate": -1.0}}, "reward_weights.action_rate"),
     ],
 )
 def test_bad_option_values_raise(kwargs, match):
     with pytest.raises(ValueError, match=match):
         gym.make(ID, **kwargs)
+
+
+def test_reference_acceleration_block_follows_the_rates_and_is_scaled():
+    base = gym.make(ID, reference_rate=True, reference_acceleration=True, output_rates=True).unwrapped
+    names = ("ref_rate_h", "ref_rate_V", "ref_acc_h", "ref_acc_V", "meas_rate_h", "meas_rate_V")
+    assert base.observation_names[-6:] == names
+    np.testing.assert_allclose(base.observation_scales[-4:-2], [10.0, 1.0])  # 1000 ft / (10 s)^2, 100 ft/s / (10 s)^2
+    assert base.config()["reference_acceleration"] is True
+    alone = gym.make(ID, reference_acceleration=True).unwrapped
+    assert alone.observation_names[-4:] == ("int_err_h", "int_err_V", "ref_acc_h", "ref_acc_V")
+    assert "ref_acc_h" not in gym.make(ID).unwrapped.observation_names
+
+
+@pytest.mark.parametrize(("times_s", "first_step"), [((0.0,), 0), ((2.0,), 40)])
+def test_reference_acceleration_jumps_to_wn2_times_the_level_when_the_level_starts(times_s, first_step):
+    # the prefilter is at rest until the first level starts: there y_ddot = wn^2 level exactly
+    command = {"times_s": times_s, "h_ft": (500.0,), "V_ftps": (-50.0,), "zeta": 0.8, "omega_n": 0.2}
+    env = gym.make(ID, scenario="nominal", command=command, reference_acceleration=True)
+    lqr = TrueStateLQR(env)
+    obs, info = env.reset(seed=0)
+    for _ in range(first_step):
+        np.testing.assert_array_equal(info["reference_acceleration"], 0.0)
+        obs, *_, info = env.step(lqr(info))
+    expected = 0.2**2 * np.array([500.0, -50.0])
+    np.testing.assert_array_equal(info["reference_acceleration"], expected)
+    np.testing.assert_array_equal(obs[-2:], (expected / [10.0, 1.0]).astype(np.float32))
+
+
+SWITCH_S = 250.0  # seed000_sensor_gain_calm's command switches its levels here
+
+
+def _prefilter_parameters():
+    from hv_envs.faults import get_scenario
+
+    command = get_scenario("seed000_sensor_gain_calm").command
+    return command.omega_n**2, 2.0 * command.zeta * command.omega_n
+
+
+@pytest.fixture(scope="module")
+def switch_flights():
+    """Infos of a single env and of a 2-row vector env (row 0 seeded alike) flown 10 s past the switch."""
+    kwargs = {"scenario": "seed000_sensor_gain_calm", "reference_acceleration": True}
+    env = gym.make(ID, **kwargs)
+    venv = gym.make_vec(ID, num_envs=2, vectorization_mode="vector_entry_point", **kwargs)
+    lqr = TrueStateLQR(env)
+    obs, info = env.reset(seed=0)
+    vobs, vinfo = venv.reset(seed=0)
+    singles, vectors = [(obs, info)], [(vobs, vinfo)]
+    for _ in range(round((SWITCH_S + 10.0) / env.unwrapped.control_dt)):
+        action = lqr(info)
+        obs, _, terminated, _, info = env.step(action)
+        vobs, *_, vinfo = venv.step(np.stack([action, action]))
+        assert not terminated
+        singles.append((obs, info))
+        vectors.append((vobs, vinfo))
+    return env.unwrapped.control_dt, singles, vectors
+
+
+def test_reference_acceleration_is_the_closed_form_with_the_level_of_the_next_step(switch_flights):
+    _, singles, _ = switch_flights
+    wn2, two_zeta_wn = _prefilter_parameters()
+    for (_, info), (_, following) in zip(singles, singles[1:], strict=False):
+        level = following["command"]  # the level the next step holds, the one in force from this step's end on
+        expected = wn2 * (level - info["reference"]) - two_zeta_wn * info["reference_rate"]
+        np.testing.assert_allclose(info["reference_acceleration"], expected, rtol=1e-12, atol=1e-15)
+
+
+def _trapezoid_error_bound(dt, acc, rate, wn2, two_zeta_wn):
+    """dt^2 / 12 max|y''''|: the trapezoid rule's error on the mean of y'' over a step (a safety factor 2)."""
+    jerk = -wn2 * rate - two_zeta_wn * acc
+    snap = -wn2 * acc - two_zeta_wn * jerk
+    return 2.0 * dt**2 / 12.0 * np.abs(snap)
+
+
+def test_reference_acceleration_integrates_to_the_rate_over_each_step_and_jumps_at_the_switch(switch_flights):
+    dt, singles, _ = switch_flights
+    wn2, two_zeta_wn = _prefilter_parameters()
+    switch = round(SWITCH_S / dt)
+    jumps = 0
+    for k, ((_, now), (_, after)) in enumerate(zip(singles, singles[1:], strict=False)):
+        mean = (after["reference_rate"] - now["reference_rate"]) / dt  # the exact mean of y'' over the step
+        trapezoid = (now["reference_acceleration"] + after["reference_acceleration"]) / 2.0
+        bound = np.maximum(
+            _trapezoid_error_bound(dt, now["reference_acceleration"], now["reference_rate"], wn2, two_zeta_wn),
+            _trapezoid_error_bound(dt, after["reference_acceleration"], after["reference_rate"], wn2, two_zeta_wn),
+        )
+        if k + 1 == switch:  # the value at 250 s already holds the new level: the left limit is not it
+            assert np.all(np.abs(mean - trapezoid) > 1e3 * (bound + 1e-12))
+            jumps += 1
+        else:
+            np.testing.assert_array_less(np.abs(mean - trapezoid), bound + 1e-12)
+    jump = singles[switch][1]["reference_acceleration"] - singles[switch - 1][1]["reference_acceleration"]
+    np.testing.assert_allclose(jump, wn2 * np.array([-2000.0, -200.0]), rtol=1e-3)  # levels +-1000 ft, +-100 ft/s
+    assert jumps == 1
+
+
+def test_vector_reference_acceleration_equals_the_single_envs_bit_for_bit(switch_flights):
+    _, singles, vectors = switch_flights
+    for (obs, info), (vobs, vinfo) in zip(singles, vectors, strict=True):
+        assert vinfo["reference_acceleration"].shape == (2, 2) and vinfo["_reference_acceleration"].all()
+        np.testing.assert_array_equal(vinfo["reference_acceleration"][0], info["reference_acceleration"])
+        np.testing.assert_array_equal(vobs[0], obs)

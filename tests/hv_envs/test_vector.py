@@ -49,7 +49,13 @@ def test_vector_env_equals_single_envs_over_200_steps(env_id, scenario, seed):
 
 @pytest.mark.parametrize(
     "kwargs",
-    [{"observation": "full", "include_last_action": True}, {"integral": "true_sensed"}, {"integral": "none"}],
+    [
+        {"observation": "full", "include_last_action": True},
+        {"integral": "true_sensed"},
+        {"integral": "none"},
+        {"reference_acceleration": True},
+        {"observation": "full", "reference_rate": True, "reference_acceleration": True, "output_rates": True},
+    ],
 )
 def test_vector_env_equals_single_envs_for_every_observation_layout(kwargs):
     assert_vector_equals_singles("HypersonicSensorFault-v0", "seed000_sensor_gain", 2, **kwargs)
@@ -230,6 +236,7 @@ def _fly_side_by_side(env_id, n, seed, steps, row_options, **kwargs):
             np.testing.assert_array_equal(vinfo["state"][i], s_info["state"])
             np.testing.assert_array_equal(vinfo["measurement"][i], s_info["measurement"])
             np.testing.assert_array_equal(vinfo["u_applied"][i], s_info["u_applied"])
+            np.testing.assert_array_equal(vinfo["reference_acceleration"][i], s_info["reference_acceleration"])
             assert vinfo["termination"][i] == s_info["termination"]
             for j, fault in enumerate(s_info["faults"]):
                 assert vinfo["faults"]["kind"][i, j] == fault["kind"]
