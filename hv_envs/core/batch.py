@@ -24,7 +24,17 @@ import numpy as np
 from hv_envs.core.config import OBS_LIMIT, Departure, RewardTerm, TaskConfig
 from hv_envs.core.episode import EpisodePlan, EpisodeSampler, check_options, resolve_scenario
 from hv_envs.core.faults import N_FLOAT, N_INT, FaultFloat, FaultInt
-from hv_envs.core.kernel import CfgFloat, CfgInt, RowFloat, RowInt, draw_rows, observe_rows, step_rows, step_rows_serial
+from hv_envs.core.kernel import (
+    CfgFloat,
+    CfgInt,
+    Prefilter,
+    RowFloat,
+    RowInt,
+    draw_rows,
+    observe_rows,
+    step_rows,
+    step_rows_serial,
+)
 from hv_envs.faults import Scenario
 from hv_envs.models.kernels import get_num_threads, set_num_threads
 
@@ -39,6 +49,7 @@ _FAULT_INFO_COLUMNS = [FaultFloat.ONSET, FaultFloat.SEVERITY, FaultFloat.VALUE]
 _COMMAND = slice(int(RowFloat.LEVEL_H), int(RowFloat.LEVEL_V) + 1)
 _REFERENCE = slice(int(RowFloat.REF_H), int(RowFloat.REF_V) + 1, 2)
 _REFERENCE_RATE = slice(int(RowFloat.REF_H_DOT), int(RowFloat.REF_V_DOT) + 1, 2)
+_REFERENCE_ACCELERATION = slice(int(RowFloat.REF_ACC_H), int(RowFloat.REF_ACC_V) + 1)
 _U_COMMANDED = slice(int(RowFloat.U_CMD0), int(RowFloat.U_CMD1) + 1)
 _U_APPLIED = slice(int(RowFloat.U_APP0), int(RowFloat.U_APP1) + 1)
 _TIME, _DEPARTURE = int(RowFloat.TIME), int(RowInt.DEPARTURE)
@@ -62,6 +73,7 @@ def _config_arrays(config: TaskConfig) -> tuple[np.ndarray, np.ndarray]:
     ci[CfgInt.ACTION_MODE] = ACTION_MODES.index(config.action_mode)
     ci[CfgInt.REFERENCE_RATE] = int(config.reference_rate)
     ci[CfgInt.OUTPUT_RATES] = int(config.output_rates)
+    ci[CfgInt.REFERENCE_ACCELERATION] = int(config.reference_acceleration)
     cf = np.zeros(len(CfgFloat))
     cf[CfgFloat.CONTROL_DT], cf[CfgFloat.SIM_DT] = config.control_dt, config.sim_dt
     cf[CfgFloat.LEVEL_TOL] = 1e-9 * config.control_dt  # a level starting "at" a step's time counts
@@ -117,6 +129,8 @@ class BatchCore:
         Row state with columns :class:`~hv_envs.core.kernel.RowInt` / ``RowFloat``.
     plans : list of EpisodePlan
         Each row's episode (its scenario after overrides).
+    started : bool
+        Whether a reset has run (before it, the rows hold no episode to step).
     """
 
     def __init__(self, config: TaskConfig, num_rows: int, parallel: bool) -> None:
@@ -148,9 +162,10 @@ class BatchCore:
         self._labels = np.full((3, n, 0), "", dtype=object)  # target, channel, kind per slot
         self._sched_t = np.full((n, 1), np.inf)
         self._sched_lv = np.zeros((n, 1, 2))
-        self._pf = np.zeros((n, 6))
+        self._pf = np.zeros((n, len(Prefilter)))
         self._dist = np.zeros((n, 6))
         self.plans: list[EpisodePlan | None] = [None] * n
+        self.started = False
         self._plan_cache: dict[Scenario, EpisodePlan] = {}
         self._base_plan: EpisodePlan | None = None
         self._static_faults: dict[str, np.ndarray] | None = None
@@ -195,6 +210,32 @@ class BatchCore:
             self._sched_t = np.concatenate([self._sched_t, np.full((n, n_levels - k), np.inf)], axis=1)
             self._sched_lv = np.concatenate([self._sched_lv, np.zeros((n, n_levels - k, 2))], axis=1)
 
+    def _plans(
+        self,
+        rngs: Sequence[np.random.Generator],
+        base: Scenario,
+        options: Sequence[dict[str, Any] | None],
+        sampler: EpisodeSampler | None,
+    ) -> list[EpisodePlan]:
+        """Each row's plan: its options resolved, or the sampler's, drawn from a seed the row's generator gives.
+
+        If any plan fails, the generators the sampler drew from are put back as they were.
+        """
+        sampled = sampler is not None
+        plans = [None if opts is None and sampled else self.resolve(base, opts) for opts in options]
+        drawing = [k for k, plan in enumerate(plans) if plan is None]
+        if not drawing:
+            return plans
+        states = [rngs[k].bit_generator.state for k in drawing]
+        try:
+            for k in drawing:
+                plans[k] = self.resolve(base, sampler(np.random.default_rng(int(rngs[k].bit_generator.random_raw()))))
+        except BaseException:
+            for k, state in zip(drawing, states, strict=True):
+                rngs[k].bit_generator.state = state
+            raise
+        return plans
+
     def reset_rows(
         self,
         rows: Sequence[int],
@@ -206,14 +247,11 @@ class BatchCore:
         """Start a new episode in each of ``rows``, drawing from its generator (module docstring).
 
         ``options[k]`` overrides the episode of ``rows[k]`` (``None``: the sampler's draw if a
-        sampler is given, else ``base``).
+        sampler is given, else ``base``). Bad options raise ``ValueError`` before anything
+        changes, the generators included.
         """
         rows = np.asarray(rows, dtype=np.int64)
-        plans = []
-        for rng, opts in zip(rngs, options, strict=True):
-            if opts is None and sampler is not None:
-                opts = sampler(np.random.default_rng(int(rng.bit_generator.random_raw())))
-            plans.append(self.resolve(base, opts))
+        plans = self._plans(rngs, base, options, sampler)  # the only step that may fail: nothing has changed yet
         roots = np.array([rng.bit_generator.random_raw(2) for rng in rngs], dtype=np.uint64).reshape(-1, 2)
         self._ensure_capacity(max(p.faults.n_slots for p in plans), max(len(p.times_s) for p in plans))
         self.keys[rows] = roots[:, 0]
@@ -250,9 +288,10 @@ class BatchCore:
         draw_rows(rows, self._fi, self._ff, self.keys)
         self._static_faults = None
         observe_rows(
-            rows, self.x, self.floats, self.measured, self.obs, self._fi, self._ff, self.keys, self._ci, self._cf,
-            self._x_trim, self._inv_scales,
+            rows, self.x, self.floats, self.measured, self.obs, self._fi, self._ff, self.keys, self._sched_t,
+            self._sched_lv, self._pf, self._ci, self._cf, self._x_trim, self._inv_scales,
         )  # fmt: skip
+        self.started = True
 
     # ----------------------------------------------------------------------------- step
 
@@ -261,7 +300,8 @@ class BatchCore:
 
         ``ended`` then holds each stepped row's (terminated, truncated); ``threads`` is the
         parallel kernel's thread count (ignored by the serial one). Returns False, having
-        changed nothing, if an entry of ``actions`` is not finite.
+        changed nothing, if an action of a row with ``live`` set is not finite (the other rows'
+        actions are not read).
         """
         args = (
             self.live, self.actions, self.x, self.ints, self.floats, self.measured, self.obs, self.reward, self.terms,
@@ -294,6 +334,7 @@ class BatchCore:
             "command": fl[_COMMAND],
             "reference": fl[_REFERENCE],
             "reference_rate": fl[_REFERENCE_RATE],
+            "reference_acceleration": fl[_REFERENCE_ACCELERATION],
             "u_commanded": fl[_U_COMMANDED],
             "u_applied": fl[_U_APPLIED],
             "faults": [
@@ -354,6 +395,7 @@ class BatchCore:
             "command": fl[:, _COMMAND],
             "reference": fl[:, _REFERENCE],
             "reference_rate": fl[:, _REFERENCE_RATE],
+            "reference_acceleration": fl[:, _REFERENCE_ACCELERATION],
             "u_commanded": fl[:, _U_COMMANDED],
             "u_applied": fl[:, _U_APPLIED],
             "faults": self.fault_arrays(),

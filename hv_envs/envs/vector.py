@@ -29,7 +29,7 @@ from gymnasium.vector.utils import batch_space
 from hv_envs.core import OBS_LIMIT, BatchCore, TaskConfig, resolve_scenario
 from hv_envs.core.config import check_keywords
 from hv_envs.core.episode import check_options, check_sampler
-from hv_envs.envs.task_view import TaskView
+from hv_envs.envs.task_view import TaskView, real_array
 
 __all__ = ["HypersonicVectorEnv"]
 
@@ -37,6 +37,11 @@ _EPISODE_KWARGS = ("scenario", "faults", "command", "disturbance", "episode_s")
 
 
 _NO_ROWS = np.empty(0, dtype=np.int64)
+
+
+def _is_integer(value: Any) -> bool:
+    """Whether ``value`` is a Python or numpy integer (not a bool)."""
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
 
 def _max_threads() -> int:
@@ -82,15 +87,15 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
     metadata = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int, num_threads: int = 1, **kwargs: Any) -> None:
-        if isinstance(num_envs, bool) or not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
+        if not (_is_integer(num_envs) and num_envs >= 1):
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         max_threads = _max_threads()
-        if isinstance(num_threads, bool) or not (isinstance(num_threads, int) and 1 <= num_threads <= max_threads):
+        if not (_is_integer(num_threads) and 1 <= num_threads <= max_threads):
             raise ValueError(f"num_threads must be an integer in [1, {max_threads}], got {num_threads!r}")
         if kwargs.pop("render_mode", None) is not None:
             raise ValueError("render_mode is not supported by the vector env; use the single env")
         self.num_envs = int(num_envs)
-        self.num_threads = num_threads
+        self.num_threads = int(num_threads)
         episode = {k: kwargs.pop(k) for k in _EPISODE_KWARGS if k in kwargs}
         self.episode_sampler = check_sampler(kwargs.pop("episode_sampler", None))
         check_keywords(kwargs, ("num_envs", "num_threads", *_EPISODE_KWARGS, "episode_sampler"))
@@ -128,32 +133,66 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
         return [row or None for row in rows]
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        self._check_open()
         if seed is None:
             seeds: list[int | None] = [None] * self.num_envs
-        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+        elif _is_integer(seed):
             seeds = [int(seed) + i for i in range(self.num_envs)]
         else:
             if not isinstance(seed, (list, tuple)) or len(seed) != self.num_envs:
                 raise ValueError(f"seed must be None, an int or a list of {self.num_envs} seeds, got {seed!r}")
             seeds = list(seed)
         row_options = self._row_options(options)
-        for i, s in enumerate(seeds):
-            if s is not None:
-                # the generator a single env seeded with s has (Gymnasium's seeding.np_random)
-                self._rngs[i], _ = gym.utils.seeding.np_random(s)
-        rows = np.arange(self.num_envs)
-        self.core.reset_rows(rows, self._rngs, self._base, row_options, self.episode_sampler)
+        # the generator a single env seeded with s has (Gymnasium's seeding.np_random); kept only if the reset succeeds
+        rngs = [rng if s is None else _seeded(s) for rng, s in zip(self._rngs, seeds, strict=True)]
+        self.core.reset_rows(np.arange(self.num_envs), rngs, self._base, row_options, self.episode_sampler)
+        self._rngs = rngs
         self._needs_reset[:] = False
         return self.core.obs.copy(), self._infos()
 
-    def reset_rows(self, rows: np.ndarray) -> np.ndarray:
+    def reset_rows(self, rows: np.ndarray | list[int] | list[bool]) -> np.ndarray:
         """Reset the vehicles in ``rows`` now (same-step autoreset, e.g. for SB3); return all observations.
 
         The reset vehicles continue their generators (as ``reset()`` without a seed does).
+
+        Parameters
+        ----------
+        rows : array-like
+            Distinct integer row indices in ``[0, num_envs - 1]``, or a boolean mask of shape
+            ``(num_envs,)`` (its true entries' rows). Empty: nothing is reset.
+
+        Returns
+        -------
+        ndarray, shape (num_envs, m), float32
+            Every row's observation (a copy).
         """
-        rows = np.asarray(rows, dtype=np.int64)
-        self._autoreset(rows)
+        self._check_open()
+        if not self.core.started:
+            raise gym.error.ResetNeeded("Cannot call reset_rows() before calling reset()")
+        indices = self._row_indices(rows)
+        if indices.size:
+            self._autoreset(indices)
         return self.core.obs.copy()
+
+    def _row_indices(self, rows: Any) -> np.ndarray:
+        """``rows`` as int64 indices (:meth:`reset_rows`), else ``ValueError``."""
+        n = self.num_envs
+        try:
+            values = np.asarray(rows)
+        except (TypeError, ValueError):  # ragged nesting
+            values = None
+        if values is not None and values.ndim == 1:
+            if values.dtype == np.bool_ and values.size == n:
+                return np.flatnonzero(values)
+            if not values.size:
+                return _NO_ROWS
+            if values.dtype.kind in "iu" and values.min() >= 0 and values.max() < n:
+                indices = values.astype(np.int64)
+                if np.unique(indices).size == indices.size:
+                    return indices
+        raise ValueError(
+            f"rows must be distinct integer indices in [0, {n - 1}] or a boolean mask of shape ({n},), got {rows!r}"
+        )
 
     def _autoreset(self, rows: np.ndarray) -> None:
         rngs = [self._rngs[i] for i in rows]
@@ -164,12 +203,17 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
 
     def step(self, actions: np.ndarray):
         core = self.core
-        if np.shape(actions) != self.action_space.shape:
-            raise ValueError(f"actions must be a finite array of shape {self.action_space.shape}")
-        core.actions[:] = actions
+        if self.closed or not core.started:
+            self._check_open()
+            raise gym.error.ResetNeeded("Cannot call step() before calling reset()")
+        array = real_array(actions)
+        if array.shape != self.action_space.shape:
+            raise ValueError(f"{self._action_rule()}, got {actions!r}")
+        core.actions[:] = array
         np.logical_not(self._needs_reset, out=core.live)
-        if not core.step(self.num_threads):  # the kernel checks the actions first
-            raise ValueError(f"actions must be a finite array of shape {self.action_space.shape}")
+        if not core.step(self.num_threads):  # the kernel checks the live rows' actions first
+            row = int(np.flatnonzero(core.live & ~np.isfinite(core.actions).all(axis=1))[0])
+            raise ValueError(f"{self._action_rule()}, got {array[row]!r} in row {row}")
         resetting = np.flatnonzero(self._needs_reset) if np.count_nonzero(self._needs_reset) else _NO_ROWS
         ended = core.ended
         if resetting.size:
@@ -179,8 +223,21 @@ class HypersonicVectorEnv(TaskView, gym.vector.VectorEnv):
         np.logical_or(terminated, truncated, out=self._needs_reset)
         return core.obs.copy(), core.reward.copy(), terminated, truncated, self._infos()
 
+    def _action_rule(self) -> str:
+        return f"actions must be a finite array of shape {self.action_space.shape} of real numbers"
+
+    def _check_open(self) -> None:
+        if self.closed:  # as Gymnasium's AsyncVectorEnv
+            raise gym.error.ClosedEnvironmentError(
+                f"Trying to operate on `{type(self).__name__}`, after a call to `close()`."
+            )
+
     def _infos(self) -> dict[str, Any]:
         return _with_masks(self.core.batch_info(self.core.terminations()), self._every_row)
+
+
+def _seeded(seed: int) -> np.random.Generator:
+    return gym.utils.seeding.np_random(seed)[0]
 
 
 def _renamed(episode: dict[str, Any]) -> dict[str, Any]:

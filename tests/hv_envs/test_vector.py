@@ -49,7 +49,13 @@ def test_vector_env_equals_single_envs_over_200_steps(env_id, scenario, seed):
 
 @pytest.mark.parametrize(
     "kwargs",
-    [{"observation": "full", "include_last_action": True}, {"integral": "true_sensed"}, {"integral": "none"}],
+    [
+        {"observation": "full", "include_last_action": True},
+        {"integral": "true_sensed"},
+        {"integral": "none"},
+        {"reference_acceleration": True},
+        {"observation": "full", "reference_rate": True, "reference_acceleration": True, "output_rates": True},
+    ],
 )
 def test_vector_env_equals_single_envs_for_every_observation_layout(kwargs):
     assert_vector_equals_singles("HypersonicSensorFault-v0", "seed000_sensor_gain", 2, **kwargs)
@@ -230,6 +236,7 @@ def _fly_side_by_side(env_id, n, seed, steps, row_options, **kwargs):
             np.testing.assert_array_equal(vinfo["state"][i], s_info["state"])
             np.testing.assert_array_equal(vinfo["measurement"][i], s_info["measurement"])
             np.testing.assert_array_equal(vinfo["u_applied"][i], s_info["u_applied"])
+            np.testing.assert_array_equal(vinfo["reference_acceleration"][i], s_info["reference_acceleration"])
             assert vinfo["termination"][i] == s_info["termination"]
             for j, fault in enumerate(s_info["faults"]):
                 assert vinfo["faults"]["kind"][i, j] == fault["kind"]
@@ -242,6 +249,7 @@ def _fly_side_by_side(env_id, n, seed, steps, row_options, **kwargs):
     return resets
 
 
+@pytest.mark.filterwarnings("ignore:.*it never fires:UserWarning")  # the short rows end before the late onsets
 @pytest.mark.parametrize("env_id", ["HypersonicSensorFault-v0", "FlexibleHypersonicActuatorFault-v0"])
 def test_every_fault_kind_equals_single_envs_through_autoresets_of_other_rows(env_id):
     # rows of different lengths reset at different steps; noise and random walks must not shift
@@ -342,3 +350,146 @@ def test_termination_strings_are_read_only_and_name_each_departure():
     assert all(t is None for t in quiet)  # the shared all-None array was never written
     with pytest.raises(ValueError, match="read-only"):
         info["termination"][0] = "x"
+
+
+def _vector(n=4, **kwargs):
+    return gym.make_vec("HypersonicSensorFault-v0", num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
+
+
+def _row_state(venv):
+    core = venv.unwrapped.core
+    return core.x.copy(), core.floats.copy(), core.ints.copy(), core.obs.copy()
+
+
+def _assert_unchanged(kept, venv):
+    for before, now in zip(kept, _row_state(venv), strict=True):
+        np.testing.assert_array_equal(before, now)
+
+
+def test_reset_rows_takes_a_boolean_mask_or_distinct_integer_indices():
+    from hv_envs.core.kernel import RowInt
+
+    venv = _vector(scenario="nominal")
+    venv.reset(seed=0)
+    for _ in range(3):
+        venv.step(np.zeros((4, 2), dtype=np.float32))
+    steps = venv.unwrapped.core.ints[:, RowInt.STEPS]
+    obs = venv.unwrapped.reset_rows(np.array([False, False, False, True]))  # the mask's rows, not rows 0 and 1
+    assert steps.tolist() == [3, 3, 3, 0]
+    np.testing.assert_array_equal(obs, venv.unwrapped.core.obs)
+    venv.unwrapped.reset_rows(np.array([2, 0], dtype=np.uint8))
+    assert steps.tolist() == [0, 3, 0, 0]
+
+
+@pytest.mark.parametrize("rows", [[], np.zeros(0, dtype=np.int64), ()])
+def test_reset_rows_without_rows_resets_nothing(rows):
+    venv = _vector()
+    venv.reset(seed=0)
+    venv.step(np.zeros((4, 2), dtype=np.float32))
+    kept = _row_state(venv)
+    np.testing.assert_array_equal(venv.unwrapped.reset_rows(rows), kept[3])
+    _assert_unchanged(kept, venv)
+
+
+@pytest.mark.parametrize("rows", [[5], [-1], [0.5], [1.0], [1, 1], [True, False], [[0]], ["0"], 2, None])
+def test_reset_rows_refuses_anything_else(rows):
+    venv = _vector()
+    venv.reset(seed=0)
+    kept = _row_state(venv)
+    with pytest.raises(ValueError, match=r"rows must be distinct integer indices in \[0, 3\] or a boolean mask of"):
+        venv.unwrapped.reset_rows(rows)
+    _assert_unchanged(kept, venv)
+
+
+def test_step_and_reset_rows_before_reset_raise_reset_needed():
+    venv = _vector()
+    with pytest.raises(gym.error.ResetNeeded, match="before calling reset"):
+        venv.step(np.zeros((4, 2), dtype=np.float32))
+    with pytest.raises(gym.error.ResetNeeded, match="before calling reset"):
+        venv.unwrapped.reset_rows([0])
+
+
+def test_a_closed_vector_env_refuses_to_step_or_reset():
+    venv = _vector()
+    venv.reset(seed=0)
+    venv.close()
+    assert venv.unwrapped.closed
+    calls = (lambda: venv.step(np.zeros((4, 2))), lambda: venv.reset(seed=0), lambda: venv.unwrapped.reset_rows([0]))
+    for call in calls:
+        with pytest.raises(gym.error.ClosedEnvironmentError, match="after a call to `close\\(\\)`"):
+            call()
+    venv.close()  # closing twice is allowed (Gymnasium's VectorEnv.close)
+
+
+def test_the_actions_of_resetting_rows_are_not_checked_and_the_message_names_the_first_bad_live_row():
+    venv = _vector(2, scenario="nominal")
+    venv.reset(seed=0, options={"rows": [{"episode_s": 0.1}, None]})
+    zeros = np.zeros((2, 2), dtype=np.float32)
+    venv.step(zeros)
+    *_, truncated, _ = venv.step(zeros)
+    assert truncated.tolist() == [True, False]
+    _, reward, _, _, info = venv.step(np.array([[np.nan, np.inf], [0.0, 0.0]]))  # row 0 resets: its action is unused
+    assert info["time_s"][0] == 0.0 and info["time_s"][1] > 0.1 and reward[0] == 0.0
+    kept = _row_state(venv)
+    with pytest.raises(ValueError, match=r"finite array of shape \(2, 2\) of real numbers, got .*nan.* in row 1"):
+        venv.step(np.array([[0.0, 0.0], [0.0, np.nan]]))
+    _assert_unchanged(kept, venv)
+
+
+@pytest.mark.parametrize(
+    "actions", [np.full((2, 2), "0.1"), np.full((2, 2), 0.1 + 0.0j), [[0.1, None], [0.0, 0.0]], [[0.1], [0.0, 0.0]]]
+)
+def test_vector_actions_must_be_real_numbers(actions):
+    venv = _vector(2)
+    venv.reset(seed=0)
+    kept = _row_state(venv)
+    with pytest.raises(ValueError, match=r"actions must be a finite array of shape \(2, 2\) of real numbers"):
+        venv.step(actions)
+    _assert_unchanged(kept, venv)
+    venv.step([[0, 1], [0.5, np.float32(-0.5)]])  # any real array-like of the shape
+
+
+def test_thread_and_env_counts_may_be_numpy_integers_not_bools():
+    venv = _vector(np.int64(3), num_threads=np.int64(1))
+    assert venv.unwrapped.num_envs == 3 and type(venv.unwrapped.num_threads) is int
+    with pytest.raises(ValueError, match="num_threads must be an integer in .*, got True"):
+        _vector(3, num_threads=True)
+    with pytest.raises(ValueError, match="num_envs must be a positive integer, got "):
+        _vector(np.True_)
+
+
+class _FailingSampler:
+    """Draws valid options until its ``fail_at``-th call, which returns an unknown scenario."""
+
+    def __init__(self):
+        self.calls, self.fail_at = 0, None
+
+    def __call__(self, rng):
+        self.calls += 1
+        return {"scenario": "bogus" if self.calls == self.fail_at else "seed001_sensor_gain", "episode_s": 1.0}
+
+
+@pytest.mark.parametrize("failure", ["options", "sampler"])
+def test_a_failed_reset_changes_nothing_generators_included(failure):
+    # the twin does not try the failed reset: both must then fly the same unseeded episodes
+    samplers = [_FailingSampler(), _FailingSampler()] if failure == "sampler" else [None, None]
+    venv, twin = (_vector(3, scenario="seed001_sensor_gain", episode_sampler=s) for s in samplers)
+    for env in (venv, twin):
+        env.reset(seed=0)
+        env.step(np.zeros((3, 2), dtype=np.float32))
+    kept = _row_state(venv)
+    if failure == "sampler":
+        samplers[0].fail_at = samplers[0].calls + 3  # rows 0 and 1 draw their options, row 2's fail
+        with pytest.raises(ValueError, match="scenario='bogus'"):
+            venv.reset()
+        samplers[0].calls, samplers[0].fail_at = samplers[0].calls - 3, None
+    else:
+        with pytest.raises(ValueError, match="scenario='bogus'"):
+            venv.reset(seed=5, options={"rows": [None, None, {"scenario": "bogus"}]})
+    _assert_unchanged(kept, venv)
+    for env in (venv, twin):
+        env.step(np.zeros((3, 2), dtype=np.float32))
+    obs, info = venv.reset()
+    twin_obs, twin_info = twin.reset()
+    np.testing.assert_array_equal(obs, twin_obs)
+    np.testing.assert_array_equal(info["faults"]["value"], twin_info["faults"]["value"])
