@@ -18,7 +18,7 @@ from baselines.lmi import core as lmi_core
 from baselines.lmi.core import SynthesisResult
 from baselines.policy import ClassicalPolicy, ObservationReader
 
-__all__ = ["FuzzyPDCPolicy", "cached_design", "design_key"]
+__all__ = ["SHIPPED_DIR", "FuzzyPDCPolicy", "cached_design", "design_key", "ship_used", "shipped_name"]
 
 #: Modules whose source decides a fuzzy design: a change to any of them invalidates the cache.
 _SYNTHESIS_MODULES = (reliable, takagi_sugeno, lmi_core)
@@ -40,15 +40,17 @@ def design_key(ts: TSModel, case: str, kwargs: dict[str, Any]) -> str:
     for module in _SYNTHESIS_MODULES:
         digest.update(Path(module.__file__).read_bytes())
     for array in (ts.A, ts.B, ts.Tx, ts.Tu, ts.x_trim, ts.u_trim):
-        digest.update(np.ascontiguousarray(array, dtype=float).tobytes())
+        # in float32: the last bits of a linearization differ between CPUs (LAPACK, SIMD), the model does not
+        digest.update(np.ascontiguousarray(array, dtype=np.float32).tobytes())
     digest.update(json.dumps([ts.vehicle.name, case, sorted(kwargs.items())], default=repr).encode())
     return digest.hexdigest()[:20]
 
 
-def _save(design: FuzzyDesign, path: Path) -> None:
-    """Write the design as arrays (``.npz``) plus a JSON record; no pickle."""
+def _save(design: FuzzyDesign, path: Path, key: str) -> None:
+    """Write the design as arrays (``.npz``) plus a JSON record with its key; no pickle."""
     r = design.result
     meta = {
+        "key": key,
         "case": design.case,
         "bounds": list(design.bounds),
         "method": r.method,
@@ -87,8 +89,33 @@ def _load(ts: TSModel, path: Path) -> FuzzyDesign:
     return FuzzyDesign(ts, gains["K"], result, meta["case"], tuple(meta["bounds"]))
 
 
+#: Designs shipped with the package (what the leaderboard flies), checked against the code and model on load.
+SHIPPED_DIR = Path(__file__).resolve().parent / "designs"
+
+
+def shipped_name(ts: TSModel, case: str, bounded: bool, linear: bool, kwargs: dict[str, Any]) -> str:
+    """The file name of a shipped design: vehicle, case, bounded or paper, one-rule or T-S, other arguments."""
+    extra = hashlib.sha256(json.dumps(sorted(kwargs.items()), default=repr).encode()).hexdigest()[:8]
+    form = ("bounded" if bounded else "paper") + ("_linear" if linear else "")
+    return f"{ts.vehicle.name}_{case}_{form}" + (f"_{extra}" if kwargs else "") + ".npz"
+
+
+def _shipped(ts: TSModel, name: str, key: str) -> FuzzyDesign | None:
+    """The shipped design of that name if it was made by this code on this model, else None (and say why)."""
+    path = SHIPPED_DIR / name
+    if not path.is_file():
+        return None
+    with np.load(path, allow_pickle=False) as data:
+        shipped_key = json.loads(str(data["meta"])).get("key")
+    if shipped_key == key:
+        return _load(ts, path)
+    print(f"the shipped fuzzy design {name} was made by other synthesis code or another model (key {shipped_key}, "
+          f"now {key}): synthesizing it again (minutes on a laptop)")  # fmt: skip
+    return None
+
+
 def cached_design(env: Any, case: str, bounded: bool = False, linear: bool = False, **kwargs: Any) -> FuzzyDesign:
-    """A fuzzy design on the env's model, cached on disk.
+    """A fuzzy design on the env's model: shipped with the package, cached on disk, or synthesized.
 
     Parameters
     ----------
@@ -103,21 +130,47 @@ def cached_design(env: Any, case: str, bounded: bool = False, linear: bool = Fal
     **kwargs
         Passed to the synthesis.
 
-    Keyed by :func:`design_key`; stored as ``fuzzy_<key>.npz`` (arrays and a JSON record,
-    loaded without pickle) in ``$HV_FTC_CACHE_DIR`` or ``~/.cache/hv-ftc-bench``. An unreadable
-    cache file is recomputed and overwritten.
+    Keyed by :func:`design_key` (the synthesis code, the model, the arguments). The designs the
+    leaderboard needs ship in ``baselines/fuzzy/designs/`` (:func:`ship_used`) and are used when their
+    key matches; otherwise the cache ``fuzzy_<key>.npz`` (arrays and a JSON record, loaded without
+    pickle) in ``$HV_FTC_CACHE_DIR`` or ``~/.cache/hv-ftc-bench``; otherwise the design is
+    synthesized and cached. An unreadable cache file is recomputed and overwritten.
     """
     ts = TSModel.linear(env) if linear else TSModel.from_env(env)
-    path = _cache_dir() / f"fuzzy_{design_key(ts, case, dict(kwargs, bounded=bounded))}.npz"
+    key = design_key(ts, case, dict(kwargs, bounded=bounded))
+    name = shipped_name(ts, case, bounded, linear, kwargs)
+    design = _shipped(ts, name, key) or _from_cache(ts, key)
+    if design is None:
+        design = (bounded_synthesis if bounded else synthesize)(ts, case, **kwargs)
+        path = _cache_dir() / f"fuzzy_{key}.npz"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        _save(design, path, key)
+    _USED[name] = (key, design)
+    return design
+
+
+def _from_cache(ts: TSModel, key: str) -> FuzzyDesign | None:
+    path = _cache_dir() / f"fuzzy_{key}.npz"
     if path.is_file():
         try:
             return _load(ts, path)
         except (OSError, ValueError, KeyError):
-            pass  # a torn or foreign file: fall through and recompute
-    design = (bounded_synthesis if bounded else synthesize)(ts, case, **kwargs)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    _save(design, path)
-    return design
+            pass  # a torn or foreign file: recomputed
+    return None
+
+
+#: The designs this process has used, by shipped name (what :func:`ship_used` writes into the package).
+_USED: dict[str, tuple[str, FuzzyDesign]] = {}
+
+
+def ship_used() -> list[Path]:
+    """Write every design this process has used into the package (:data:`SHIPPED_DIR`); return the paths."""
+    SHIPPED_DIR.mkdir(exist_ok=True)
+    paths = []
+    for name, (key, design) in sorted(_USED.items()):
+        _save(design, SHIPPED_DIR / name, key)
+        paths.append(SHIPPED_DIR / name)
+    return paths
 
 
 class FuzzyPDCPolicy(ClassicalPolicy):

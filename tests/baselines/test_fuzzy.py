@@ -98,3 +98,22 @@ def test_policy_is_deterministic_and_resets(env, actuator_design):
     np.testing.assert_array_equal(rollout(), rollout())
     with pytest.raises(ValueError, match="observation='full'"):
         FuzzyPDCPolicy(gym.make("HypersonicActuatorFault-v0"), actuator_design)
+
+
+def test_every_builtin_flies_from_shipped_designs_that_match_the_code_and_model(monkeypatch):
+    """A fresh machine synthesizes nothing: the leaderboard's designs ship, keyed by the code that made them."""
+    import baselines.fuzzy.policy as fuzzy_policy
+    from train.leaderboard.registry import BUILTIN, build_policy
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a built-in needed a synthesis: run python -m train.leaderboard.designs and commit")
+
+    monkeypatch.setattr(fuzzy_policy, "synthesize", refuse)
+    monkeypatch.setattr(fuzzy_policy, "bounded_synthesis", refuse)
+    monkeypatch.setattr(fuzzy_policy, "_cache_dir", lambda: fuzzy_policy.SHIPPED_DIR / "no-cache")
+    monkeypatch.setattr(fuzzy_policy, "_USED", {})
+    for spec in BUILTIN.values():
+        for vehicle in spec.vehicles:
+            build_policy(spec.name, gym.make(hv_envs.env_id_for(vehicle, "actuator"), **spec.env_kwargs))
+    shipped = {p.name for p in fuzzy_policy.SHIPPED_DIR.glob("*.npz")}
+    assert shipped == set(fuzzy_policy._USED), "the package ships exactly the designs the built-ins use"

@@ -1,0 +1,33 @@
+"""Ship the syntheses the leaderboard needs as package data: ``python -m train.leaderboard.designs``.
+
+Builds every built-in policy on each vehicle (synthesizing what is not cached: minutes) and writes
+every fuzzy design they used into ``baselines/fuzzy/designs/`` (keyed by the synthesis code, the
+model and the arguments: :func:`baselines.fuzzy.policy.cached_design` uses a shipped design only
+while its key matches, and says so when it does not). Run it after changing a synthesis or the
+model, and commit the files.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import hv_envs
+from baselines.fuzzy.policy import ship_used
+from train.eval.runner import single_env
+from train.leaderboard.registry import BUILTIN, build_policy
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Build every built-in on each vehicle, then ship the designs they used."""
+    argparse.ArgumentParser(prog="python -m train.leaderboard.designs", description=__doc__.splitlines()[0]).parse_args(
+        argv
+    )
+    for spec in BUILTIN.values():
+        for vehicle in spec.vehicles:
+            build_policy(spec.name, single_env(hv_envs.env_id_for(vehicle, "actuator"), spec.env_kwargs))
+    for path in ship_used():
+        print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
