@@ -9,7 +9,30 @@ import numpy as np
 from baselines.linear import ScaledPlant, lqr_gain
 from baselines.policy import ClassicalPolicy, ObservationReader, rows_matvec
 
-__all__ = ["LQRIntegralPolicy"]
+__all__ = ["LQRIntegralPolicy", "integral_lqr_gains"]
+
+#: Number of rigid-body states (h, V, alpha, theta, q); the states after them are elastic.
+RIGID_STATES = 5
+
+
+def integral_lqr_gains(
+    plant: ScaledPlant, q_int: float = 1.0, input_gains: tuple[float, ...] | None = None, rows: list[int] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(Kx, Ki)`` of the LQR on the scaled plant augmented with the integrals of ``C[rows] x``.
+
+    ``Q = diag(I_rigid, 0_elastic, q_int I)``, ``R = I``; ``input_gains`` scales the columns of
+    ``B`` (an actuator's known effectiveness); ``rows`` selects the integrated outputs (all by default).
+    """
+    n, m = plant.B.shape
+    c = plant.C if rows is None else plant.C[rows]
+    p = c.shape[0]
+    b = plant.B if input_gains is None else plant.B * np.asarray(input_gains, dtype=float)
+    a_aug = np.block([[plant.A, np.zeros((n, p))], [c, np.zeros((p, p))]])
+    b_aug = np.vstack([b, np.zeros((p, m))])
+    state_weights = np.array([1.0 if i < RIGID_STATES else 0.0 for i in range(n)])
+    q = np.diag(np.concatenate([state_weights, q_int * np.ones(p)]))
+    k = lqr_gain(a_aug, b_aug, q, np.eye(m))
+    return k[:, :n], k[:, n:]
 
 
 class LQRIntegralPolicy(ClassicalPolicy):
@@ -45,21 +68,14 @@ class LQRIntegralPolicy(ClassicalPolicy):
         if base.observation_mode != "full":
             raise ValueError(f"LQRIntegralPolicy needs observation='full', got observation={base.observation_mode!r}")
         plant = ScaledPlant.from_env(env)
-        n, m = plant.B.shape
         self.states = base.vehicle.state_names
         outputs = tuple(self.states[i] for i in base.vehicle.output_states)
         self.outputs = outputs if integrated is None else tuple(integrated)
         rows = [outputs.index(name) for name in self.outputs]
-        c, p = plant.C[rows], len(rows)
-        b = plant.B if input_gains is None else plant.B * np.asarray(input_gains, dtype=float)
-        a_aug = np.block([[plant.A, np.zeros((n, p))], [c, np.zeros((p, p))]])
-        b_aug = np.vstack([b, np.zeros((p, m))])
-        state_weights = np.array([1.0 if i < 5 else 0.0 for i in range(n)])
-        q = np.diag(np.concatenate([state_weights, q_int * np.ones(p)]))
-        k = lqr_gain(a_aug, b_aug, q, np.eye(m))
+        p = len(rows)
         #: gains on the scaled state and on the integral; scalings of the state and of the error (public: the
         #: residual agents and the reproductions build on them)
-        self.kx, self.ki = k[:, :n], k[:, n:]
+        self.kx, self.ki = integral_lqr_gains(plant, q_int, input_gains, rows)
         self.reader = ObservationReader(env)
         self.tx_inv = 1.0 / np.diag(plant.Tx)
         self.ty_inv = 1.0 / np.diag(plant.Ty)[rows]

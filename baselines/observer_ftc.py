@@ -52,7 +52,7 @@ import cvxpy as cp
 import numpy as np
 
 from baselines.exceptions import SynthesisInfeasible
-from baselines.linear import ScaledPlant, lqr_gain
+from baselines.linear import ScaledPlant, balancing_transform, lqr_gain
 from baselines.lmi import LMISolver, SynthesisResult, hinf_norm, is_hurwitz, min_eig, symmetric_bmat
 from baselines.policy import ClassicalPolicy, ObservationReader, rows_matvec
 
@@ -343,24 +343,6 @@ def theorem2(
         citation=CITATION + ", Theorem 2 corrected",
         notes=(f"performance={performance}",),
     )
-
-
-def balancing_transform(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Balancing similarity ``T`` (``x = T z``) of a stable ``(a, b, c)``.
-
-    Used only to condition the LMIs: the closed loop of this vehicle has time constants from
-    milliseconds to tens of seconds and H-infinity norms of hundreds, which leaves Clarabel
-    with a numerical error in the raw coordinates. A similarity transform changes neither the
-    norm nor the feasibility of a bounded-real LMI with a full (or conformally block-diagonal) ``P``.
-    """
-    from scipy.linalg import cholesky, solve_continuous_lyapunov, svd
-
-    wc = solve_continuous_lyapunov(a, -b @ b.T)
-    wo = solve_continuous_lyapunov(a.T, -c.T @ c)
-    lc = cholesky(0.5 * (wc + wc.T), lower=True)
-    lo = cholesky(0.5 * (wo + wo.T), lower=True)
-    u, sv, vt = svd(lo.T @ lc)
-    return lc @ vt.T @ np.diag(sv**-0.5)
 
 
 def theorem1_certificate(

@@ -193,13 +193,3 @@ def test_policies_sampled_loops_are_stable_at_the_design_fault(env, ftc, weighte
         assert np.max(np.abs(np.linalg.eigvals(phi))) < 1
     # an input gain error is modelled: a zero input gain leaves the unstable airframe open loop
     assert np.max(np.abs(np.linalg.eigvals(ObserverFTCPolicy(env, ftc).sampled_closed_loop(0.5 * np.eye(2), 0.0)))) > 1
-
-
-def test_gain_margin_ceiling_uses_a_true_rhp_zero(env):
-    from train.papers.reproduce import gain_margin_ceiling
-
-    plant = ScaledPlant.from_env(env)
-    pole, zero, ceiling = gain_margin_ceiling(plant)
-    pencil = np.block([[plant.A - zero * np.eye(5), plant.B], [plant.C, np.zeros((2, 2))]])
-    assert np.linalg.svd(pencil, compute_uv=False)[-1] < 1e-8 * np.linalg.norm(pencil)
-    assert pole > 0 and zero > pole and ceiling == pytest.approx((zero / pole) ** 2)

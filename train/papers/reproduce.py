@@ -90,26 +90,6 @@ def continuation_search(
     return z, history
 
 
-def gain_margin_ceiling(plant: Any) -> tuple[float, float, float]:
-    """``(p, z, (z/p)^2)``: the RHP pole, the RHP transmission zero of ``(A, B, C)`` and the ceiling they set.
-
-    For one real RHP pole ``p`` and one real RHP zero ``z > p``, no LTI controller keeps the
-    loop stable for every scalar gain in ``[1, k]`` with ``k > (z/p)^2`` (the two interpolation
-    points of Nevanlinna–Pick: Khargonekar & Tannenbaum 1985): it bounds the range of a common
-    sensor gain ``f_h = f_V``; above 2 it does not rule out ``f in [0.5, 1]``.
-    """
-    from scipy.linalg import eig
-
-    n, m = plant.B.shape
-    pencil_a = np.block([[plant.A, plant.B], [plant.C, np.zeros((plant.C.shape[0], m))]])
-    pencil_b = np.block([[np.eye(n), np.zeros((n, m))], [np.zeros((plant.C.shape[0], n + m))]])
-    zeros = eig(pencil_a, pencil_b, right=False)
-    zeros = zeros[np.isfinite(zeros)]
-    rhp_zero = float(np.max(zeros.real[(zeros.real > 0) & (np.abs(zeros.imag) < 1e-9)]))
-    rhp_pole = float(np.max(np.linalg.eigvals(plant.A).real))
-    return rhp_pole, rhp_zero, (rhp_zero / rhp_pole) ** 2
-
-
 def _fly(env_id: str, policy: Any, seed: int, **kwargs: Any) -> tuple[Any, dict[str, Any], gym.Env]:
     env = gym.make(env_id, **kwargs)
     log, trace = run_episode(env, policy, seed, trace_every=1)
@@ -158,7 +138,7 @@ def _plot_tracking(runs: dict[str, tuple[Any, dict[str, Any]]], path_prefix: Pat
 
 def seed000(out: Path, seeds: int) -> Path:
     """Figs. 1–4 of seed 000, what is and is not possible with (h, V) only, the weighted design, and the report."""
-    from baselines.linear import lqr_gain
+    from baselines.linear import gain_margin_ceiling, lqr_gain
     from baselines.lqr import LQRIntegralPolicy
     from baselines.observer_ftc import WEIGHTED_LQR_Q_OUTPUT, ObserverFTCPolicy, design_observer_ftc, stability_range
 
