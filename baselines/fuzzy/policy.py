@@ -14,6 +14,7 @@ import hv_envs
 from baselines.fuzzy import reliable, takagi_sugeno
 from baselines.fuzzy.reliable import INTEGRAL_SCALE_S, FuzzyDesign, bounded_synthesis, synthesize
 from baselines.fuzzy.takagi_sugeno import TSModel
+from baselines.linear import ReferenceFeedforward, ScaledPlant, conditional_integration, reference_env_kwargs
 from baselines.lmi import core as lmi_core
 from baselines.lmi.core import SynthesisResult
 from baselines.policy import ClassicalPolicy, ObservationReader
@@ -174,20 +175,46 @@ def ship_used() -> list[Path]:
 
 
 class FuzzyPDCPolicy(ClassicalPolicy):
-    """PDC law (4) ``u = sum_i h_i(V, alpha) K_i zeta`` on the measured state.
+    """PDC law (4) ``u = sum_i h_i(V, alpha) K_i zeta`` on the measured state, optionally with the servo's feedforward.
 
     Memberships are computed from the measured (possibly faulty) V and alpha; the integral
     state integrates the measured tracking error (rectangle rule at ``control_dt``) — what a
     real controller can do. Needs ``observation="full"``.
+
+    With ``feedforward`` (an order, 1 or 2) the law becomes two degrees of freedom, as
+    :class:`baselines.servo.LQRServoPolicy`: ``u = u* + K_h [z - x*; d]`` with ``x*, u*`` the
+    model inversion of the reference on the trim linearization (the rule at trim), and the
+    integral under conditional integration. Seed 001's law (4) has no feedforward; the option
+    lets its reliable and nominal designs be compared as 2-DOF designs.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+    design : FuzzyDesign
+    name : str
+        Leaderboard name.
+    feedforward : {None, 1, 2}
+        Order of the reference feedforward (``None``: law (4) as published).
+    acceleration_lag_s : float, s
+        Lag on the reference acceleration (order 2), :class:`baselines.linear.ReferenceFeedforward`.
     """
 
     required_env_kwargs = {"observation": "full"}
 
-    def __init__(self, env: Any, design: FuzzyDesign, name: str = "fuzzy") -> None:
+    def __init__(
+        self,
+        env: Any,
+        design: FuzzyDesign,
+        name: str = "fuzzy",
+        feedforward: int | None = None,
+        acceleration_lag_s: float = 0.0,
+    ) -> None:
         super().__init__()
         base = env.unwrapped
         if base.observation_mode != "full":
             raise ValueError(f"FuzzyPDCPolicy needs observation='full', got observation={base.observation_mode!r}")
+        if feedforward not in (None, 1, 2) or isinstance(feedforward, bool):
+            raise ValueError(f"feedforward={feedforward!r} is not allowed; allowed: None, 1 or 2")
         self.name = name
         self.design = design
         self.reader = ObservationReader(env)
@@ -199,16 +226,28 @@ class FuzzyPDCPolicy(ClassicalPolicy):
         self._v_trim, self._alpha_trim = ts.x_trim[1], ts.x_trim[2]
         self._errors = tuple(f"err_{c}" for c in self.outputs)
         self._dt = base.control_dt
+        self.feedforward = None
+        if feedforward is not None:
+            self.required_env_kwargs = {"observation": "full", **reference_env_kwargs(feedforward)}
+            self.feedforward = ReferenceFeedforward(env, ScaledPlant.from_env(env), feedforward, acceleration_lag_s)
 
     def _initial_state(self, n: int) -> dict[str, np.ndarray]:
-        return {"integral": np.zeros((n, len(self.outputs)))}
+        p = len(self.outputs)
+        return {"integral": np.zeros((n, p)), "acceleration": np.zeros((n, p))}
 
     def _act(self, observation: np.ndarray, state: dict[str, np.ndarray]) -> np.ndarray:
         dx = self.reader.measured(observation, self.states)
         h = self.design.ts.weights(self._v_trim + dx[:, 1], self._alpha_trim + dx[:, 2])
         k = np.einsum("nr,rij->nij", h, self.design.K)
-        zeta = np.concatenate([dx * self._tx_inv, state["integral"]], axis=1)
-        u = np.clip(np.einsum("nij,nj->ni", k, zeta), -1.0, 1.0)
-        error = self.reader.read(observation, self._errors)
-        state["integral"] = state["integral"] + self._dt * error * self._y_inv
-        return u
+        z = dx * self._tx_inv
+        increment = self._dt * self.reader.read(observation, self._errors) * self._y_inv
+        if self.feedforward is None:
+            u = np.clip(np.einsum("nij,nj->ni", k, np.concatenate([z, state["integral"]], axis=1)), -1.0, 1.0)
+            state["integral"] = state["integral"] + increment
+            return u
+        derivs, state["acceleration"] = self.feedforward.terms(observation, state["acceleration"])
+        x_star, u_star = self.feedforward.evaluate(derivs)
+        zeta = np.concatenate([z - x_star, state["integral"]], axis=1)
+        command = u_star + np.einsum("nij,nj->ni", k, zeta)
+        state["integral"] = conditional_integration(state["integral"], increment, command, k[:, :, z.shape[1] :])
+        return np.clip(command, -1.0, 1.0)

@@ -7,7 +7,7 @@ import pytest
 import hv_envs  # noqa: F401
 from baselines.exceptions import SynthesisInfeasible
 from baselines.fuzzy import reliable
-from baselines.fuzzy.policy import FuzzyPDCPolicy
+from baselines.fuzzy.policy import FuzzyPDCPolicy, cached_design
 from baselines.fuzzy.takagi_sugeno import ALPHA_BOUNDS_DEG, RULES, V_BOUNDS_FTPS, TSModel, memberships, triangular
 
 
@@ -117,3 +117,19 @@ def test_every_builtin_flies_from_shipped_designs_that_match_the_code_and_model(
             build_policy(spec.name, gym.make(hv_envs.env_id_for(vehicle, "actuator"), **spec.env_kwargs))
     shipped = {p.name for p in fuzzy_policy.SHIPPED_DIR.glob("*.npz")}
     assert shipped == set(fuzzy_policy._USED), "the package ships exactly the designs the built-ins use"
+
+
+def test_the_feedforward_option_makes_the_pdc_law_a_two_degree_of_freedom_servo():
+    from baselines.linear import reference_env_kwargs
+    from hv_envs.metrics import episode_metrics
+    from train.eval.runner import run_episode
+
+    env = gym.make("HypersonicActuatorFault-v0", scenario="nominal", observation="full", **reference_env_kwargs(2))
+    design = cached_design(env, "nominal", bounded=True)
+    scores = [
+        episode_metrics(run_episode(env, FuzzyPDCPolicy(env, design, feedforward=order, acceleration_lag_s=1.0), 0)[0])
+        for order in (None, 2)
+    ]
+    assert scores[1]["score"] < 0.1 * scores[0]["score"] and not scores[1]["departed"]
+    with pytest.raises(ValueError, match="feedforward=3"):
+        FuzzyPDCPolicy(env, design, feedforward=3)

@@ -99,6 +99,8 @@ class PolicySpec:
 
 FULL = {"observation": "full"}
 OUTPUTS = {"observation": "outputs"}
+#: The 2-DOF servos read the reference, its rate and its acceleration.
+FULL_SERVO = {"observation": "full", "reference_rate": True, "reference_acceleration": True}
 
 
 def _observer_ftc(env: Any, f_design: tuple[float, float] = (0.5, 0.5), feedforward: bool = False) -> Any:
@@ -144,9 +146,32 @@ def _lqr(env: Any) -> Any:
     return LQRIntegralPolicy(env)
 
 
-def _builtin(name: str, description: str, env_kwargs: dict[str, Any], factory: Callable, code: str,
+def _servo(env: Any, robust: bool) -> Any:
+    from baselines.servo import LQRServoPolicy, cached_robust_servo_gains
+
+    return LQRServoPolicy(env, gains=cached_robust_servo_gains(env) if robust else None)
+
+
+def _fuzzy_servo(env: Any, case: str) -> Any:
+    from baselines.fuzzy.policy import FuzzyPDCPolicy, cached_design
+    from baselines.servo import ACCELERATION_LAG_S
+
+    design = cached_design(env, case, bounded=True)
+    return FuzzyPDCPolicy(env, design, feedforward=2, acceleration_lag_s=ACCELERATION_LAG_S)
+
+
+def _robust_servo_feedback(env: Any) -> Any:
+    from baselines.fuzzy.policy import FuzzyPDCPolicy
+    from baselines.robust import robust_design
+    from baselines.servo import ACCELERATION_LAG_S
+
+    return FuzzyPDCPolicy(env, robust_design(env), feedforward=2, acceleration_lag_s=ACCELERATION_LAG_S)
+
+
+def _builtin(name: str, description: str, env_kwargs: dict[str, Any], factory: Callable, code: str | tuple[str, ...],
              vehicles: tuple[str, ...] = BOTH_VEHICLES) -> PolicySpec:  # fmt: skip
-    return PolicySpec(name, description, dict(env_kwargs), vehicles, factory=factory, code=(code,))
+    modules = (code,) if isinstance(code, str) else code
+    return PolicySpec(name, description, dict(env_kwargs), vehicles, factory=factory, code=modules)
 
 
 #: Built-in classical policies: one row each (spec, factory, the module holding its code).
@@ -223,6 +248,36 @@ BUILTIN: dict[str, PolicySpec] = {
             "LQR with integral action on the fault-free linearization, full state measured (one degree of "
             "freedom: nothing of the reference fed forward); the reference the fault suite is calibrated on",
             FULL, _lqr, "baselines.lqr",
+        ),
+        _builtin(
+            "lqr_servo",
+            "Two-degree-of-freedom servo: lqr_integral's gains, the model-inversion feedforward of the reference, its "
+            "rate and its acceleration (lagged 1 s), conditional-integration anti-windup",
+            FULL_SERVO, lambda env: _servo(env, robust=False), "baselines.servo",
+        ),
+        _builtin(
+            "robust_servo",
+            "lqr_servo's feedforward and anti-windup on a multi-model LQR (lqr_integral's weights) whose 20 Hz loop "
+            "stays stable for every sensor gain in seed 001's [0.4, 1] on the five rigid channels",
+            FULL_SERVO, lambda env: _servo(env, robust=True), "baselines.servo",
+        ),
+        _builtin(
+            "fuzzy_reliable_actuator_servo",
+            "fuzzy_reliable_actuator's gains (seed 001 Theorem 1, bounded) with lqr_servo's feedforward and "
+            "anti-windup (not in seed 001)",
+            FULL_SERVO, lambda env: _fuzzy_servo(env, "actuator"), ("baselines.fuzzy.policy", "baselines.servo"),
+        ),
+        _builtin(
+            "fuzzy_nominal_servo",
+            "fuzzy_nominal's gains with lqr_servo's feedforward and anti-windup: seed 001's reliable-vs-nominal "
+            "comparison between 2-DOF designs",
+            FULL_SERVO, lambda env: _fuzzy_servo(env, "nominal"), ("baselines.fuzzy.policy", "baselines.servo"),
+        ),
+        _builtin(
+            "robust_state_feedback_servo",
+            "robust_state_feedback's gains (certified over actuator effectiveness [0.5, 1]^2) with lqr_servo's "
+            "feedforward and anti-windup",
+            FULL_SERVO, _robust_servo_feedback, ("baselines.robust", "baselines.servo"),
         ),
     )
 }  # fmt: skip

@@ -145,3 +145,27 @@ def test_npz_policies_are_checked_against_their_law(tmp_path):
     (tmp_path / "a_directory.zip").mkdir()
     with pytest.raises(ValueError, match="no such SB3 model file"):
         policy_spec(str(tmp_path / "a_directory.zip"))
+
+
+#: The 2-DOF servos (issue #29).
+SERVOS = (
+    "lqr_servo",
+    "robust_servo",
+    "fuzzy_reliable_actuator_servo",
+    "fuzzy_nominal_servo",
+    "robust_state_feedback_servo",
+)
+
+
+@pytest.mark.parametrize("name", SERVOS)
+def test_the_registry_builds_each_servo_on_each_of_its_vehicles_and_it_acts(name):
+    spec = BUILTIN[name]
+    assert spec.track == ("outputs" if name.startswith("lqg") else "full")
+    for vehicle in spec.vehicles:
+        env = gym.make(hv_envs.env_id_for(vehicle, "actuator"), **spec.env_kwargs)
+        policy = build_policy(name, env)
+        obs, _ = env.reset(seed=0)
+        for step in range(5):
+            action, _ = policy.predict(obs, episode_start=np.array([step == 0]))
+            assert action.shape == (2,) and np.all(np.abs(action) <= 1.0)
+            obs, *_ = env.step(action)
