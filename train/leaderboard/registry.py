@@ -101,6 +101,8 @@ FULL = {"observation": "full"}
 OUTPUTS = {"observation": "outputs"}
 #: The 2-DOF servos read the reference, its rate and its acceleration.
 FULL_SERVO = {"observation": "full", "reference_rate": True, "reference_acceleration": True}
+#: The LQG servos feed the reference and its rate forward.
+OUTPUTS_SERVO = {"observation": "outputs", "reference_rate": True}
 
 
 def _observer_ftc(env: Any, f_design: tuple[float, float] = (0.5, 0.5), feedforward: bool = False) -> Any:
@@ -166,6 +168,18 @@ def _robust_servo_feedback(env: Any) -> Any:
     from baselines.servo import ACCELERATION_LAG_S
 
     return FuzzyPDCPolicy(env, robust_design(env), feedforward=2, acceleration_lag_s=ACCELERATION_LAG_S)
+
+
+def _lqg(env: Any, f_design: tuple[float, float]) -> Any:
+    from baselines.lqg import LQGServoPolicy, design_lqg_servo
+
+    return LQGServoPolicy(env, design_lqg_servo(env, f_design=f_design))
+
+
+def _lqg_bank(env: Any) -> Any:
+    from baselines.lqg import MMAE_GRID, MMAE_INITIAL, MultipleModelLQGPolicy, design_lqg_servo
+
+    return MultipleModelLQGPolicy(env, [design_lqg_servo(env, f_design=(f, f)) for f in MMAE_GRID], MMAE_INITIAL)
 
 
 def _builtin(name: str, description: str, env_kwargs: dict[str, Any], factory: Callable, code: str | tuple[str, ...],
@@ -278,6 +292,25 @@ BUILTIN: dict[str, PolicySpec] = {
             "robust_state_feedback's gains (certified over actuator effectiveness [0.5, 1]^2) with lqr_servo's "
             "feedforward and anti-windup",
             FULL_SERVO, _robust_servo_feedback, ("baselines.robust", "baselines.servo"),
+        ),
+        _builtin(
+            "lqg_servo",
+            "LQG servo on the measured h and V: steady-state Kalman filter with Gauss-Markov disturbance states on "
+            "h_dot and V_dot (seed 000's omega amplitudes), lqr_integral's gains, the first-order feedforward; "
+            "fault-unaware (F_d = I)",
+            OUTPUTS_SERVO, lambda env: _lqg(env, (1.0, 1.0)), "baselines.lqg",
+        ),
+        _builtin(
+            "lqg_servo_seed000",
+            "lqg_servo with the filter built for seed 000's sensor fault F_d = 0.5 I (the knowledge observer_ftc is "
+            "given)",
+            OUTPUTS_SERVO, lambda env: _lqg(env, (0.5, 0.5)), "baselines.lqg",
+        ),
+        _builtin(
+            "lqg_mmae",
+            "Fault-tolerant attempt, not told the fault: a bank of lqg_servo filters at F = 0.5, 0.7, 1 (each "
+            "stable for f/F in [0.86, 1.54]); the member flown is picked by innovation likelihood with hysteresis",
+            OUTPUTS_SERVO, _lqg_bank, "baselines.lqg",
         ),
     )
 }  # fmt: skip

@@ -295,8 +295,83 @@ def seed000(out: Path, seeds: int) -> Path:
         "and the command switch saturate the inputs. The full-state LQR with integral action flies it, but its "
         "integrators act on measured errors, so the true outputs settle at twice the command (its nMAE in the table).",
         "",
+        *_lqg_lines(ftc),
     ]
     return _write_report(out, lines, "Figures (seed 0, without the disturbance)", figures)
+
+
+#: The scenarios of the LQG section: seed 000's problem with and without omega(t), and no fault (Remark 3).
+_LQG_SCENARIOS = ("seed000_sensor_gain_calm", "seed000_sensor_gain", "nominal")
+
+
+def _lqg_controllers(env: Any, ftc: Any) -> dict[str, Any]:
+    """The paper's design and the LQG servos on one env (its plant: nonlinear or the linearization)."""
+    from baselines.lqg import MMAE_GRID, MMAE_INITIAL, LQGServoPolicy, MultipleModelLQGPolicy, design_lqg_servo
+    from baselines.observer_ftc import ObserverFTCPolicy
+
+    bank = [design_lqg_servo(env, f_design=(f, f)) for f in MMAE_GRID]
+    return {
+        "seed 000's design (observer_ftc, F_d = 0.5)": ObserverFTCPolicy(env, ftc),
+        "LQG servo, F_d = 0.5 I": LQGServoPolicy(env, design_lqg_servo(env, f_design=(0.5, 0.5))),
+        "LQG servo, F_d = I": LQGServoPolicy(env, design_lqg_servo(env)),
+        f"bank of LQG servos, F in {MMAE_GRID}": MultipleModelLQGPolicy(env, bank, initial=MMAE_INITIAL),
+    }
+
+
+def _lqg_lines(ftc: Any) -> list[str]:
+    """Seed 000's problem flown by the LQG servos beside the paper's design, nonlinear and linearized.
+
+    The scenarios are deterministic: one episode each.
+    """
+    from baselines.linear import spectral_radius
+    from baselines.lqg import design_lqg_servo, sampled_lqg_loop
+
+    lines = [
+        "LQG servo at seed 000's design point (`baselines/lqg.py`, not in seed 000): a steady-state Kalman filter on "
+        "the measured h and V with Gauss-Markov disturbance states on h_dot and V_dot (seed 000's omega amplitudes, "
+        "2 ft/s and 3 ft/s^2), built for F_d = 0.5 I (what the paper's design knows), lqr_integral's gains and the "
+        "first-order feedforward. Beside it the paper's design, the same LQG built for F_d = I, and a bank of LQG "
+        "servos that picks its member by innovation likelihood (`MultipleModelLQGPolicy`). One episode each (the "
+        "scenarios draw nothing); plant `nonlinear` is the CRM, `linear` its trim linearization (seed 000's setting).",
+        "",
+        "| controller | plant | " + " | ".join(_LQG_SCENARIOS) + " |",
+        "|---|---|" + "---|" * len(_LQG_SCENARIOS),
+    ]
+    for plant in ("nonlinear", "linear"):
+        env = gym.make("HypersonicSensorFault-v0", plant=plant, reference_rate=True)
+        for name, policy in _lqg_controllers(env, ftc).items():
+            cells = []
+            for scenario in _LQG_SCENARIOS:
+                log, _, _ = _fly("HypersonicSensorFault-v0", policy, 0, scenario=scenario, plant=plant,
+                                 reference_rate=True)  # fmt: skip
+                cells.append(_flight_text([_episode_row(log)]))
+            lines.append(f"| {name} | {plant} | " + " | ".join(cells) + " |")
+    env = gym.make("HypersonicSensorFault-v0", reference_rate=True)
+    design = design_lqg_servo(env, f_design=(0.5, 0.5))
+    ratios = np.round(np.arange(0.30, 2.501, 0.01), 2)
+    stable = [r for r in ratios if spectral_radius(sampled_lqg_loop(design, np.array([0.5 * r, 0.5]))) < 1]
+    growth = {
+        r: np.log(spectral_radius(sampled_lqg_loop(design, np.array([0.5 * r, 0.5 * r])))) / env.unwrapped.control_dt
+        for r in (0.5, 0.7, 0.8, 1.6, 2.0)
+    }
+    lines += [
+        "",
+        f"The LQG's sampled loop (zero-order-hold plant, the filter and law as they run) is stable for f_h / F_d in "
+        f"[{min(stable):.2f}, {max(stable):.2f}] and any f_V / F_d in [0.5, 2] (the filter that keeps this band "
+        "weighs V at 1000 ft/s, so V reaches the loop only through its integrator): a factor "
+        f"{max(stable) / min(stable):.2f}, short of the 2 between F = 0.5 I and F = I, so neither fixed design flies "
+        "the other's case. Outside the band the loop diverges at "
+        + ", ".join(f"{g:+.2f} 1/s (f/F_d = {r:g})" for r, g in growth.items())
+        + ". The bank must therefore pick its member before the wrong one's divergence grows. It does without the "
+        "disturbance (the table: no fault and seed 000's fault, neither told), not under seed 000's omega(t), which "
+        "swamps the evidence: a filter that keeps the band follows the measured h to a foot whatever its F "
+        "(its h innovations are the same for every member), so only V's prediction errors carry F, and under "
+        "omega(t) (3 ft/s^2 on V_dot at 1 rad/s) they are 1-4 ft/s for every member during the first 15 s. This is "
+        "what stops the bank; the gain-margin ceiling (z/p)^2 = 3.81 of the LTI problem does not forbid a "
+        "fixed controller for [0.5, 1], which is still to be found with flyable gains.",
+        "",
+    ]
+    return lines
 
 
 def _robust_search_text(worst: float) -> str:

@@ -147,13 +147,16 @@ def test_npz_policies_are_checked_against_their_law(tmp_path):
         policy_spec(str(tmp_path / "a_directory.zip"))
 
 
-#: The 2-DOF servos (issue #29).
+#: The 2-DOF servos and the outputs track's LQG servos (issue #29).
 SERVOS = (
     "lqr_servo",
     "robust_servo",
     "fuzzy_reliable_actuator_servo",
     "fuzzy_nominal_servo",
     "robust_state_feedback_servo",
+    "lqg_servo",
+    "lqg_servo_seed000",
+    "lqg_mmae",
 )
 
 
