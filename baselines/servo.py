@@ -198,8 +198,9 @@ def robust_servo_gains(
     (:func:`sensor_box_loops`), ``Q = diag(I_rigid, 0_elastic, I)`` and ``R = I`` as
     ``lqr_integral``. Each ``J_v`` is infinite where its loop is unstable, so the vertex terms
     are barriers: as ``beta`` falls the gains approach the best nominal cost the box admits.
-    The sampled loop is affine in ``F``, so stability at the vertices with a common Lyapunov
-    function holds on the whole box (checked by the tests without trusting this search).
+    The sampled loop is affine in ``F``, but no common quadratic Lyapunov function of the
+    vertices exists for these gains (the LMI is infeasible), so stability inside the box is a
+    dense check, not a proof: the tests take every vertex and a 4^5 grid.
 
     Two continuations, each warm-started and kept stable by the line search: the box grows
     from ``[1, 1]`` (``lqr_integral``'s gains) to ``bounds`` in steps of 0.05 with the mean
