@@ -7,6 +7,15 @@ Every controller implements stable-baselines3's signature::
 so one evaluator runs them all. Classical controllers are batched: they keep their internal state (observer,
 reference model, integrators) as arrays with one row per environment, and restart a row where
 ``episode_start`` is true (every row on the first call).
+
+Two optional extensions, which a policy that does not use them need not implement:
+
+* :class:`DiagnosingPolicy`: after each ``predict`` the evaluator reads ``diagnosis()``, the
+  policy's fault estimate per row, and scores it against the env's ground truth (detection
+  delay, false alarms, isolation, size: ``train.eval.diagnosis``);
+* :class:`PrivilegedPolicy`: before each ``predict`` the evaluator hands the policy the env's
+  ground truth of every fault (``observe_faults``). Such a policy is an oracle, a bound for the
+  others: it competes in its own track (``privileged``) and is never ranked against them.
 """
 
 from __future__ import annotations
@@ -15,7 +24,22 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["ActionMapper", "ClassicalPolicy", "ObservationReader", "Policy", "rows_matvec"]
+__all__ = [
+    "DIAGNOSIS_KEYS",
+    "ActionMapper",
+    "ClassicalPolicy",
+    "DiagnosingPolicy",
+    "ObservationReader",
+    "Policy",
+    "PrivilegedPolicy",
+    "rows_matvec",
+]
+
+#: The arrays of a diagnosis, each of shape ``(N,)``: ``detected`` (bool), ``target``
+#: (``"sensor"``, ``"actuator"`` or ``""``), ``channel`` (``"h"``, ``"delta_e"``, ...),
+#: ``kind`` (``"gain"``, ``"stuck"``, ... as in :data:`hv_envs.faults.FAULT_KINDS`) and
+#: ``size`` (float: the factor, bias, held value, ... the env reports as the fault's ``value``).
+DIAGNOSIS_KEYS = ("detected", "target", "channel", "kind", "size")
 
 
 @runtime_checkable
@@ -29,6 +53,30 @@ class Policy(Protocol):
         episode_start: np.ndarray | None = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]: ...
+
+
+@runtime_checkable
+class DiagnosingPolicy(Protocol):
+    """A policy that reports its fault estimate: ``diagnosis()`` after each ``predict``, one entry per row."""
+
+    def diagnosis(self) -> dict[str, np.ndarray]:
+        """The current estimate of every row: the arrays of :data:`DIAGNOSIS_KEYS`."""
+        ...
+
+
+@runtime_checkable
+class PrivilegedPolicy(Protocol):
+    """An oracle: before each ``predict`` it is told the TRUE faults of every row (never observable)."""
+
+    privileged: bool
+
+    def observe_faults(self, faults: dict[str, np.ndarray], time_s: np.ndarray) -> None:
+        """Take the ground truth of every row before the policy acts.
+
+        ``faults`` is the vector env's ``info["faults"]``: ``(N, F)`` arrays of target, channel,
+        kind, onset_s, active, severity and value; ``time_s`` ``(N,)`` the observation's time.
+        """
+        ...
 
 
 class ObservationReader:
@@ -62,7 +110,7 @@ class ObservationReader:
             idx = np.array([self._index[n] for n in names])
             columns = self._columns[names] = (idx, self.scales[idx])
         idx, scales = columns
-        return np.asarray(observation, dtype=float)[..., idx] * scales
+        return np.asarray(observation)[..., idx].astype(float) * scales
 
     def measured(self, observation: np.ndarray, channels: tuple[str, ...]) -> np.ndarray:
         """Measured deviations of the named state channels (``"h"``, ``"V"``, ...)."""

@@ -140,7 +140,8 @@ def step_response(
     """
     out = []
     previous = 0.0
-    edges = [0] + [i for i in range(1, len(command)) if command[i] != command[i - 1]] + [len(command)]
+    changes = np.flatnonzero(np.asarray(command)[1:] != np.asarray(command)[:-1]) + 1
+    edges = [0, *changes.tolist(), len(command)]
     for start, stop in zip(edges[:-1], edges[1:], strict=True):
         level = command[start]
         size = level - previous

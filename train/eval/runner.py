@@ -28,6 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 import hv_envs  # noqa: F401  (registers the ids)
+from baselines.policy import DiagnosingPolicy
 from hv_envs.core import BatchCore, TaskConfig, resolve_scenario
 from hv_envs.core.config import check_keywords
 from hv_envs.core.episode import RESET_OPTIONS
@@ -35,13 +36,15 @@ from hv_envs.core.kernel import RowFloat, RowInt
 from hv_envs.faults import Scenario
 from hv_envs.metrics import DEPARTURE_SCORE, METRIC_KEYS, EpisodeLog, episode_metrics
 from hv_envs.models.crm import RigidState
+from train.eval.diagnosis import DiagnosisRecorder, diagnosis_metrics
 
 __all__ = ["Episode", "failed_result", "fly", "run_episode", "single_env"]
 
 # column blocks of the core's row state, as slices (a gather per step costs more than the step)
 _TIME = int(RowFloat.TIME)
-_REF = slice(int(RowFloat.REF_H), int(RowFloat.REF_V) + 1)
-_LEVEL = slice(int(RowFloat.LEVEL_H), int(RowFloat.LEVEL_V) + 1)
+_PREFILTER = slice(int(RowFloat.REF_H), int(RowFloat.LEVEL_V) + 1)  # the reference, its rate, the command level
+_REF = slice(int(RowFloat.REF_H) - _PREFILTER.start, int(RowFloat.REF_V) - _PREFILTER.start + 1, 2)
+_LEVEL = slice(int(RowFloat.LEVEL_H) - _PREFILTER.start, int(RowFloat.LEVEL_V) - _PREFILTER.start + 1)
 _U_APPLIED = slice(int(RowFloat.U_APP0), int(RowFloat.U_APP1) + 1)
 
 
@@ -70,37 +73,42 @@ def single_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
 class _Recorder:
     """Per-row arrays of what the metrics (and the plots' traces) need, filled step by step.
 
-    Every step copies every row (contiguous column blocks, no gathers); a row's arrays end at its
-    ``length``, what a finished row copies after it is never read.
+    Every step copies every row in two contiguous blocks (no gathers): the true h, V, alpha, and
+    the prefilter's reference and command level; the actions are the policy's. The time is the
+    kernel's own ``steps * control_dt`` (the same product, taken afterwards), and what only a
+    trace needs (measured outputs, applied inputs) is copied when an episode is traced. A row's
+    arrays end at its ``length``; what a finished row copies after it is never read.
     """
 
-    def __init__(self, core: BatchCore, steps: int) -> None:
+    def __init__(self, core: BatchCore, steps: int, traced: bool) -> None:
         n = core.num_rows
         vehicle = core.config.vehicle
         self.trim = core.config.trim_point.x
         self.params = vehicle.params
+        self.dt = core.config.control_dt
         ih, iv = vehicle.output_states
         if (ih, iv) != (RigidState.H, RigidState.V) or RigidState.ALPHA != 2:
             raise ValueError(f"the recorder reads h, V, alpha as the first three states, got {vehicle.state_names}")
-        self.t = np.zeros((n, steps))
         self.state = np.zeros((n, steps, 3))  # true h, V, alpha
-        self.y_measured = np.zeros((n, steps, 2))
-        self.ref = np.zeros((n, steps, 3))  # REF_H, REF_H_DOT, REF_V: the reference is columns 0 and 2
-        self.command = np.zeros((n, steps, 2))
+        self.prefilter = np.zeros((n, steps, _PREFILTER.stop - _PREFILTER.start))
         self.action = np.zeros((n, steps, 2), dtype=np.float32)
-        self.u = np.zeros((n, steps, 2))
+        self.traced = traced
+        self.y_measured = np.zeros((n, steps if traced else 0, 2))
+        self.u = np.zeros((n, steps if traced else 0, 2))
         self.length = np.zeros(n, dtype=np.int64)
 
     def record(self, core: BatchCore, k: int, action: np.ndarray) -> None:
         """Copy step ``k`` of every row."""
-        floats = core.floats
-        self.t[:, k] = floats[:, _TIME]
         self.state[:, k] = core.x[:, :3]
-        self.y_measured[:, k] = core.measured[:, :2]
-        self.ref[:, k] = floats[:, _REF]
-        self.command[:, k] = floats[:, _LEVEL]
+        self.prefilter[:, k] = core.floats[:, _PREFILTER]
         self.action[:, k] = action
-        self.u[:, k] = floats[:, _U_APPLIED]
+        if self.traced:
+            self.y_measured[:, k] = core.measured[:, :2]
+            self.u[:, k] = core.floats[:, _U_APPLIED]
+
+    def time(self, i: int) -> np.ndarray:
+        """Row ``i``'s time at the end of each step, s (the kernel's ``steps * control_dt``)."""
+        return np.arange(1, self.length[i] + 1) * self.dt
 
     def outputs(self, i: int) -> np.ndarray:
         """Row ``i``'s TRUE ``[dh, dV]`` per step."""
@@ -108,7 +116,11 @@ class _Recorder:
 
     def reference(self, i: int) -> np.ndarray:
         """Row ``i``'s ``[dh_ref, dV_ref]`` per step."""
-        return self.ref[i, : self.length[i], ::2]
+        return self.prefilter[i, : self.length[i], _REF]
+
+    def command(self, i: int) -> np.ndarray:
+        """Row ``i``'s command level in force over each step, ``[dh, dV]``."""
+        return self.prefilter[i, : self.length[i], _LEVEL]
 
     def log(self, i: int, dt: float, termination: str | None, onsets: list[float]) -> EpisodeLog:
         """Row ``i``'s :class:`~hv_envs.metrics.EpisodeLog` (non-finite values as the metrics expect them)."""
@@ -120,10 +132,10 @@ class _Recorder:
         if termination == "non_finite_state":  # the one step whose state is not finite: no q_bar
             q_bar[-1] = 0.0
         return EpisodeLog(
-            t=self.t[i, :k],
+            t=self.time(i),
             y=np.nan_to_num(self.outputs(i), nan=1e9, posinf=1e9, neginf=-1e9),
             y_ref=self.reference(i),
-            command=self.command[i, :k],
+            command=self.command(i),
             action=self.action[i, :k],
             alpha_dev=np.nan_to_num(alpha - self.trim[RigidState.ALPHA], nan=1.0),
             q_bar=q_bar,
@@ -139,7 +151,7 @@ class _Recorder:
         sl = slice(0, k, every)
         finite = lambda a: np.nan_to_num(a, nan=1e9, posinf=1e9, neginf=-1e9)  # noqa: E731
         return {
-            "t": self.t[i, sl].tolist(),
+            "t": self.time(i)[sl].tolist(),
             "y": finite(self.outputs(i)[sl]).tolist(),
             "y_measured": finite(self.y_measured[i, sl] - self.trim[:2]).tolist(),
             "y_ref": self.reference(i)[sl].tolist(),
@@ -166,11 +178,12 @@ def _actions(policy: Any, obs: np.ndarray, starts: np.ndarray, n: int, n_inputs:
 
 @dataclass
 class _Flight:
-    """The rows after flying: the core, what was recorded, and each row's failure (None if it flew)."""
+    """The rows after flying: the core, what was recorded, each row's failure (None if it flew), the diagnoses."""
 
     core: BatchCore
     recorder: _Recorder
     failed: list[dict[str, Any] | None]
+    diagnoses: DiagnosisRecorder | None = None
 
 
 def _fly_rows(policy: Any, config: TaskConfig, episode_kwargs: dict[str, Any], episodes: Sequence[Episode]) -> _Flight:
@@ -181,33 +194,46 @@ def _fly_rows(policy: Any, config: TaskConfig, episode_kwargs: dict[str, Any], e
     base = resolve_scenario(episodes[0].scenario)
     core.reset_rows(np.arange(n), rngs, base, [{**episode_kwargs, "scenario": e.scenario} for e in episodes])
     steps = int(core.ints[:, RowInt.MAX_STEPS].max())
-    flight = _Flight(core, _Recorder(core, steps), [None] * n)
+    diagnosing = isinstance(policy, DiagnosingPolicy)
+    recorder = _Recorder(core, steps, traced=any(e.trace for e in episodes))
+    flight = _Flight(core, recorder, [None] * n, DiagnosisRecorder(n, steps) if diagnosing else None)
+    privileged = bool(getattr(policy, "privileged", False))
     n_inputs = core.actions.shape[1]
     running = np.ones(n, dtype=bool)
     starts = np.ones(n, dtype=bool)
     for k in range(steps):
         try:
+            if privileged:
+                policy.observe_faults(core.fault_arrays(), core.floats[:, _TIME].copy())
             action = _actions(policy, core.obs.copy(), starts, n, n_inputs)
+            if diagnosing:
+                flight.diagnoses.record(policy.diagnosis(), k, running)
         except Exception as error:  # noqa: BLE001  (any failure of a user's policy is a result)
             for i in np.flatnonzero(running):
                 flight.failed[i] = _failure(error, k)
+            recorder.length[running] = k
+            running[:] = False
             break
         if k == 0:
             starts[:] = False
-        finite = np.isfinite(action).all(axis=1)
-        if not finite.all():
+        if not np.isfinite(action).all():
+            finite = np.isfinite(action).all(axis=1)
             for i in np.flatnonzero(running & ~finite):
                 flight.failed[i] = _failure(ValueError(f"non-finite action {action[i].tolist()}"), k)
-                running[i] = False
+                recorder.length[i] = k
+            running &= finite
             action[~finite] = 0.0
         core.live[:] = running
         core.actions[:] = action
         core.step()
-        flight.recorder.record(core, k, action)
-        flight.recorder.length[running] = k + 1
-        running &= ~core.ended.any(axis=1)
-        if not running.any():
-            break
+        recorder.record(core, k, action)
+        ended = running & (core.ended[:, 0] | core.ended[:, 1])
+        if ended.any():
+            recorder.length[ended] = k + 1
+            running &= ~ended
+            if not running.any():
+                break
+    recorder.length[running] = k + 1  # the rows flying when the episodes' longest length was reached
     return flight
 
 
@@ -249,12 +275,19 @@ def fly(
     task_kwargs, episode_kwargs = _split_kwargs(env_id, env_kwargs)
     flight = _fly_rows(policy, TaskConfig.from_kwargs(**task_kwargs), episode_kwargs, episodes)
     core = flight.core
-    terminations, onsets = core.terminations(), core.fault_arrays()["onset_s"]
-    return [
-        _result(core, flight.recorder, i, terminations[i], onsets[i, : core.plans[i].faults.n_slots].tolist(),
-                flight.failed[i], trace_every if episodes[i].trace else 0)
-        for i in range(len(episodes))
-    ]  # fmt: skip
+    terminations, truth = core.terminations(), core.fault_arrays()
+    results = []
+    for i in range(len(episodes)):
+        slots = slice(0, core.plans[i].faults.n_slots)
+        result = _result(core, flight.recorder, i, terminations[i], truth["onset_s"][i, slots].tolist(),
+                         flight.failed[i], trace_every if episodes[i].trace else 0)  # fmt: skip
+        if flight.diagnoses is not None and not flight.failed[i]:
+            row = {key: truth[key][i, slots] for key in ("target", "channel", "kind", "onset_s", "value")}
+            detected = flight.diagnoses.detected[i, : flight.recorder.length[i]]
+            report = {key: value[i] for key, value in flight.diagnoses.report.items()}
+            result.update(diagnosis_metrics(detected, core.config.control_dt, report, row))
+        results.append(result)
+    return results
 
 
 def run_episode(env: gym.Env, policy: Any, seed: int, trace_every: int = 0) -> tuple[EpisodeLog, dict[str, Any]]:
