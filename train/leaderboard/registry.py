@@ -38,6 +38,7 @@ from train.eval.provenance import digest, library_versions, module_sources
 
 __all__ = [
     "BUILTIN",
+    "RANKED_TRACKS",
     "TRACKS",
     "PolicySpec",
     "build_policy",
@@ -56,7 +57,11 @@ PROJECT_ROOTS = (Path(__file__).resolve().parents[2],)
 TRACKS = {
     "outputs": "measured h and V only (seed 000's problem)",
     "full": "every state through the sensors (alpha, theta, q and elastic states too)",
+    "privileged": "every state, and the TRUE faults from their TRUE onset: oracles, the bound of the other tracks, "
+    "never ranked against them",
 }
+#: Tracks that compete (the privileged one bounds them).
+RANKED_TRACKS = ("outputs", "full")
 #: The env's default observation (``HypersonicEnv(observation="outputs")``).
 DEFAULT_OBSERVATION = "outputs"
 BOTH_VEHICLES = ("crm_rigid", "crm_flexible")
@@ -69,7 +74,9 @@ class PolicySpec:
     """How to build a policy, where it can fly, and which information track it competes in.
 
     ``track`` is what the policy observes, the env's ``observation`` kwarg it is flown with
-    (``"outputs"`` by default); a given ``track`` that contradicts ``env_kwargs`` is a ``ValueError``.
+    (``"outputs"`` by default), or ``"privileged"`` for an oracle told the true faults
+    (:class:`baselines.policy.PrivilegedPolicy`); a given ``track`` that contradicts ``env_kwargs``
+    is a ``ValueError``.
     ``factory(env)`` builds a built-in; ``code`` names the modules that hold its code (their
     sources, with the factory's own, are its content).
     """
@@ -86,8 +93,12 @@ class PolicySpec:
 
     def __post_init__(self) -> None:
         observed = self.env_kwargs.get("observation", DEFAULT_OBSERVATION)
-        if observed not in TRACKS:
-            raise ValueError(f"policy {self.name!r}: observation={observed!r} is not a track; allowed: {list(TRACKS)}")
+        if observed not in RANKED_TRACKS:
+            raise ValueError(
+                f"policy {self.name!r}: observation={observed!r} is not a track; allowed: {list(RANKED_TRACKS)}"
+            )
+        if self.track == "privileged":
+            return
         if self.track is not None and self.track != observed:
             raise ValueError(
                 f"policy {self.name!r}: track={self.track!r} contradicts env_kwargs observation={observed!r}"
@@ -145,8 +156,8 @@ def _lqr(env: Any) -> Any:
 
 
 def _builtin(name: str, description: str, env_kwargs: dict[str, Any], factory: Callable, code: str,
-             vehicles: tuple[str, ...] = BOTH_VEHICLES) -> PolicySpec:  # fmt: skip
-    return PolicySpec(name, description, dict(env_kwargs), vehicles, factory=factory, code=(code,))
+             vehicles: tuple[str, ...] = BOTH_VEHICLES, track: str | None = None) -> PolicySpec:  # fmt: skip
+    return PolicySpec(name, description, dict(env_kwargs), vehicles, track=track, factory=factory, code=(code,))
 
 
 #: Built-in classical policies: one row each (spec, factory, the module holding its code).

@@ -21,10 +21,19 @@ from hv_envs.faults import SCENARIOS
 from hv_envs.metrics import DEPARTURE_SCORE, cvar, degradation_ratio, departure_rate, stratified_bootstrap_ci
 from hv_envs.models.vehicle import make_vehicle
 from train.eval.scoring import family_means, scenario_scores
-from train.leaderboard.registry import TRACKS, PolicySpec
+from train.leaderboard.registry import RANKED_TRACKS, TRACKS, PolicySpec
 from train.leaderboard.suite import SUITE_VERSION, Suite
 
-__all__ = ["VOLATILE", "committed", "competition_ranks", "summarize", "write_markdown", "write_records"]
+__all__ = [
+    "GAP_THRESHOLD",
+    "VOLATILE",
+    "committed",
+    "competition_ranks",
+    "summarize",
+    "unrecoverable",
+    "write_markdown",
+    "write_records",
+]
 
 #: Record fields that say when and where an episode flew, not what it is: kept out of committed tables.
 VOLATILE = ("git_revision", "wall_s", "checksum")
@@ -67,7 +76,23 @@ def _summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def summarize(records: Iterable[dict[str, Any]]) -> dict[tuple[str, str], dict[str, Any]]:
+def unrecoverable(records: Iterable[dict[str, Any]], specs: dict[str, PolicySpec]) -> set[tuple[str, str, int]]:
+    """The (vehicle, scenario, seed) episodes that every privileged policy (oracle) departed or failed on.
+
+    Even a controller told the true fault from its true onset did not fly them: they are left out
+    of every ranking score (and kept in the per-scenario table). Empty without an oracle.
+    """
+    lost: dict[tuple[str, str, int], bool] = {}
+    for r in records:
+        if specs[r["policy"]].track == "privileged":
+            key = (r["vehicle"], r["scenario"], r["seed"])
+            lost[key] = lost.get(key, True) and (bool(r["departed"]) or bool(r.get("failed")))
+    return {key for key, departed in lost.items() if departed}
+
+
+def summarize(
+    records: Iterable[dict[str, Any]], excluded: set[tuple[str, str, int]] = frozenset()
+) -> dict[tuple[str, str], dict[str, Any]]:
     """Aggregate per (vehicle, policy).
 
     ``score``: mean over the scenarios of each scenario's mean score (every scenario weighs the
@@ -78,11 +103,13 @@ def summarize(records: Iterable[dict[str, Any]]) -> dict[tuple[str, str], dict[s
     the worst 20 % of episodes; ``departure_rate`` over the flown episodes; ``degradation``:
     held-out score over the same policy's nominal score; ``recovery_s``: mean recovery time (s)
     over the held-out episodes with a mid-flight onset that recovered, ``recovered``: the
-    fraction that did; one mean per family.
+    fraction that did; one mean per family. The ``excluded`` (vehicle, scenario, seed) episodes
+    (:func:`unrecoverable`) are left out.
     """
     groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for r in records:
-        groups[(r["vehicle"], r["policy"])].append(r)
+        if (r["vehicle"], r["scenario"], r["seed"]) not in excluded:
+            groups[(r["vehicle"], r["policy"])].append(r)
     return {key: _summary(rows) for key, rows in groups.items()}
 
 
@@ -99,13 +126,13 @@ def _departures(s: dict[str, Any]) -> str:
     return text + (f" ({s['failed']} failed)" if s["failed"] else "")
 
 
-def _track_table(rows: list[tuple[str, dict[str, Any]]]) -> list[str]:
+def _track_table(rows: list[tuple[str, dict[str, Any]]], ranked: bool = True) -> list[str]:
     lines = [
         "| rank | policy | score [95 % CI] (independent episodes) | CVaR 20 % | departures | degradation | "
         "recovery s (recovered) | nominal | design faults | held-out faults | effort | saturation |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    ranks = competition_ranks([s["score"] for _, s in rows])
+    ranks = competition_ranks([s["score"] for _, s in rows]) if ranked else ["–"] * len(rows)
     for rank, (policy, s) in zip(ranks, rows, strict=True):
         lines.append(
             f"| {rank} | `{policy}` | {_fmt(s['score'])} [{_fmt(s['ci'][0])}, {_fmt(s['ci'][1])}] ({s['episodes']}) | "
@@ -131,10 +158,11 @@ def _cell(selected: list[dict[str, Any]]) -> str:
 
 
 def _scenario_table(records: list[dict[str, Any]], vehicle: str, suite: Suite, policies: list[str],
-                    specs: dict[str, PolicySpec]) -> list[str]:  # fmt: skip
+                    specs: dict[str, PolicySpec], lost: set[tuple[str, str, int]]) -> list[str]:  # fmt: skip
     lines = [
         "Score per scenario over the flown episodes (departed or failed episodes / episodes in brackets when "
-        "any; `–`: not flown in this track):",
+        "any; `–`: not flown in this track; *unrecoverable*: episodes no oracle flew, left out of the ranking "
+        "scores):",
         "",
         "| scenario | tier | episodes | " + " | ".join(f"`{p}` ({specs[p].track})" for p in policies) + " |",
         "|---|---|---|" + "---|" * len(policies),
@@ -148,8 +176,10 @@ def _scenario_table(records: list[dict[str, Any]], vehicle: str, suite: Suite, p
         if not any((scenario, p) in cells for p in policies):
             continue
         episodes = "1 (deterministic)" if not sc.random else str(max(len(cells[(scenario, p)]) for p in policies))
+        n_lost = sum(1 for v, s_, _ in lost if v == vehicle and s_ == scenario)
+        tier = (sc.severity or "") + (f", *{n_lost} unrecoverable*" if n_lost else "")
         row = " | ".join(_cell(cells.get((scenario, p), [])) for p in policies)
-        lines.append(f"| {scenario} | {sc.severity or ''} | {episodes} | {row} |")
+        lines.append(f"| {scenario} | {tier} | {episodes} | {row} |")
     return [*lines, ""]
 
 
@@ -180,23 +210,109 @@ def _preamble(suite: Suite) -> list[str]:
     ]
 
 
+#: The smallest ``lqr_integral - oracle`` score gap for which a recoverable-gap share is shown: 5 % of the
+#: commanded change in mean absolute error (below it the share is a ratio of small differences).
+GAP_THRESHOLD = 0.05
+#: The reference of the recoverable gap: the fault-unaware one-degree-of-freedom design the suite is calibrated on.
+GAP_REFERENCE = "lqr_integral"
+
+
+def _gap_table(records: list[dict[str, Any]], vehicle: str, policies: list[str], oracles: list[str],
+               lost: set[tuple[str, str, int]]) -> list[str]:  # fmt: skip
+    """Per scenario, the share of the recoverable gap each policy closes: (ref - policy) / (ref - oracle).
+
+    Over the scenario's recoverable episodes (the same ones for every policy).
+    """
+    policies = [p for p in policies if p != GAP_REFERENCE]
+    scores: dict[tuple[str, str], list[float]] = defaultdict(list)
+    for r in records:
+        if r["vehicle"] == vehicle and (vehicle, r["scenario"], r["seed"]) not in lost:
+            scores[(r["scenario"], r["policy"])].append(r["score"])
+    score = {k: float(np.mean(v)) for k, v in scores.items()}
+    scenarios = sorted({s for s, _ in score})
+    rows = []
+    for scenario in scenarios:
+        ref = score.get((scenario, GAP_REFERENCE))
+        best = min((score[(scenario, o)] for o in oracles if (scenario, o) in score), default=None)
+        if ref is None or best is None or ref - best < GAP_THRESHOLD:
+            continue
+        cells = [_fmt((ref - score[(scenario, p)]) / (ref - best), 2) if (scenario, p) in score else "–"
+                 for p in policies]  # fmt: skip
+        rows.append(f"| {scenario} | {_fmt(ref)} | {_fmt(best)} | " + " | ".join(cells) + " |")
+    if not rows:
+        return []
+    return [
+        f"Share of the recoverable gap closed, (`{GAP_REFERENCE}` - policy) / (`{GAP_REFERENCE}` - best oracle), "
+        f"per scenario where that gap is at least {GAP_THRESHOLD:g} (1 = as good as the oracle, 0 = no better "
+        f"than `{GAP_REFERENCE}`, negative = worse):",
+        "",
+        f"| scenario | `{GAP_REFERENCE}` | oracle | " + " | ".join(f"`{p}`" for p in policies) + " |",
+        "|---|---|---|" + "---|" * len(policies),
+        *rows,
+        "",
+    ]
+
+
+def _diagnosis_table(records: list[dict[str, Any]], vehicle: str) -> list[str]:
+    """Per diagnosing policy and family: detections, delays, false alarms, isolation, size error."""
+    rows = [r for r in records if r["vehicle"] == vehicle and "diag_detected" in r and not r.get("failed")]
+    if not rows:
+        return []
+    lines = [
+        "Fault diagnosis of the policies that report one (`train/eval/diagnosis.py`): faulty episodes detected "
+        "after the onset, the median delay, episodes with an alarm before the onset (or any, without a fault), "
+        "the channel and kind the last report names, and the mean |size error| of the gain faults (factor):",
+        "",
+        "| policy | family | episodes | detected | median delay s | false alarms | channel right | kind right | "
+        "gain size error |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        groups[(r["policy"], r["family"])].append(r)
+    for (policy, family), rs in sorted(groups.items()):
+        faulty = [r for r in rs if SCENARIOS[r["scenario"]].faults]
+        delays = [r["diag_delay_s"] for r in faulty if r["diag_detected"]]
+        isolated = [r for r in faulty if r["diag_channel_correct"] is not None]
+        gains = [r["diag_size_error"] for r in isolated if r["diag_kind"] == "gain" and r["diag_kind_correct"]]
+        lines.append(
+            f"| `{policy}` | {family} | {len(rs)} | {sum(r['diag_detected'] for r in faulty)}/{len(faulty)} | "
+            f"{_fmt(float(np.median(delays)) if delays else float('nan'), 1)} | "
+            f"{sum(r['diag_false_alarm'] for r in rs)}/{len(rs)} | "
+            f"{sum(r['diag_channel_correct'] for r in isolated)}/{len(isolated)} | "
+            f"{sum(r['diag_kind_correct'] for r in isolated)}/{len(isolated)} | "
+            f"{_fmt(float(np.mean(gains)) if gains else float('nan'))} |"
+        )
+    return [*lines, ""]
+
+
 def write_markdown(records: list[dict[str, Any]], suite: Suite, path: Path, specs: dict[str, PolicySpec]) -> None:
-    """LEADERBOARD.md: per vehicle, one ranked table per information track, then the score per scenario."""
-    summary = summarize(records)
+    """LEADERBOARD.md: per vehicle, one table per information track, the score per scenario, gaps, diagnosis."""
+    lost = unrecoverable(records, specs)
+    summary = summarize(records, lost)
     lines = _preamble(suite)
     for vehicle in suite.scenarios:
         vehicle_rows = {p: v for (veh, p), v in summary.items() if veh == vehicle}
         if not vehicle_rows:
             continue
         lines += [f"## {make_vehicle(vehicle).label}", ""]
+        n_lost = sum(v == vehicle for v, _, _ in lost)
+        if n_lost:
+            lines += [f"{n_lost} episodes no oracle flew (unrecoverable on this vehicle) are left out of the scores "
+                      "below; the per-scenario table marks them.", ""]  # fmt: skip
         for track in TRACKS:
             rows = sorted(
                 ((p, v) for p, v in vehicle_rows.items() if specs[p].track == track), key=lambda kv: kv[1]["score"]
             )
             if rows:
-                lines += [f"### Track `{track}`: {TRACKS[track]}", "", *_track_table(rows), ""]
+                ranked = track in RANKED_TRACKS
+                title = f"### Track `{track}`: {TRACKS[track]}" + ("" if ranked else " (not ranked)")
+                lines += [title, "", *_track_table(rows, ranked), ""]
         policies = sorted(vehicle_rows, key=lambda p: (list(TRACKS).index(specs[p].track), vehicle_rows[p]["score"]))
-        lines += _scenario_table(records, vehicle, suite, policies, specs)
+        lines += _scenario_table(records, vehicle, suite, policies, specs, lost)
+        oracles = [p for p in policies if specs[p].track == "privileged"]
+        lines += _gap_table(records, vehicle, [p for p in policies if p not in oracles], oracles, lost)
+        lines += _diagnosis_table(records, vehicle)
     lines += ["## Policies", ""]
     for name in sorted({r["policy"] for r in records}):
         lines.append(f"- `{name}` (track `{specs[name].track}`): {specs[name].description}")

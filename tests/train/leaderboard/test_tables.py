@@ -71,3 +71,35 @@ def test_committed_records_hold_nothing_volatile(tmp_path):
     stored = json.loads(json_path.read_text())[0]
     assert not set(VOLATILE) & set(stored) and "trace" not in stored and stored["key"] == "k"
     assert "git_revision" not in csv_path.read_text() and "wall_s" not in csv_path.read_text()
+
+
+def test_episodes_no_oracle_flew_leave_every_ranking_score_and_gaps_are_shared_out(tmp_path):
+    from train.leaderboard.registry import PolicySpec
+    from train.leaderboard.suite import Suite
+    from train.leaderboard.tables import unrecoverable, write_markdown
+
+    specs = {
+        "oracle": PolicySpec("oracle", "o", {"observation": "full"}, track="privileged"),
+        "lqr_integral": PolicySpec("lqr_integral", "l", {"observation": "full"}),
+        "p": PolicySpec("p", "p", {"observation": "full"}),
+    }
+    stuck = "actuator_stuck_elevator"
+
+    def rec(policy, scenario, seed, score, departed=False):
+        return _record(scenario, score, seed, departed) | {"policy": policy, "env_id": "x"}
+
+    records = [
+        rec("oracle", stuck, 0, 0.2), rec("oracle", stuck, 1, 10.0, departed=True),
+        rec("lqr_integral", stuck, 0, 10.0, True), rec("lqr_integral", stuck, 1, 10.0, True),
+        rec("p", stuck, 0, 5.1), rec("p", stuck, 1, 10.0, True),
+        *(rec(q, "nominal", 0, 0.1) for q in specs),
+    ]  # fmt: skip
+    assert unrecoverable(records, specs) == {("crm_rigid", stuck, 1)}
+    s = summarize(records, unrecoverable(records, specs))[("crm_rigid", "p")]
+    assert s["score"] == pytest.approx((5.1 + 0.1) / 2)  # seed 1, which no oracle flew, is left out
+    path = tmp_path / "LEADERBOARD.md"
+    write_markdown(records, Suite("t", (0, 1), {"crm_rigid": ("nominal", stuck)}), path, specs)
+    text = path.read_text()
+    assert "hard, *1 unrecoverable*" in text and "(not ranked)" in text
+    # the gap on the stuck elevator's recoverable seed 0: lqr_integral 10.0, the oracle 0.2, p 5.1 -> 0.50
+    assert f"| {stuck} | 10.000 | 0.200 | 0.50 |" in text
