@@ -10,11 +10,11 @@ and the leaderboard all aggregate through these functions.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
-from scipy.stats import trim_mean
 
 from hv_envs.faults import SCENARIOS
 
@@ -54,16 +54,30 @@ def family_means(records: Iterable[dict[str, Any]], families: tuple[str, ...] = 
 
 
 def iqm(values: np.ndarray) -> float:
-    """Interquartile mean (``scipy.stats.trim_mean`` cutting 25 % each side; the mean for < 4 values)."""
-    return float(trim_mean(np.asarray(values, dtype=float), 0.25))
+    """Interquartile mean over training runs (``rliable``'s ``aggregate_iqm``: 25 % cut each side; the mean for < 4)."""
+    from rliable import metrics
+
+    return float(metrics.aggregate_iqm(np.asarray(values, dtype=float).reshape(-1, 1)))
 
 
 def iqm_ci(values: np.ndarray, level: float = 0.95, n_resamples: int = 2000, seed: int = 0) -> tuple[float, float]:
-    """Percentile bootstrap CI of the IQM over ``values`` (one per training seed), fixed resampling seed."""
+    """Percentile bootstrap CI of the IQM over ``values`` (one per training run), from ``rliable``, fixed seed.
+
+    ``rliable`` (Agarwal et al. 2021) is the library made for this: its stratified bootstrap over
+    runs, here with one task.
+    """
+    from rliable import library, metrics
+
     values = np.asarray(values, dtype=float)
     if len(values) < 2:
         return (float(values[0]), float(values[0])) if len(values) else (float("nan"), float("nan"))
-    rng = np.random.default_rng(seed)
-    stats = [iqm(rng.choice(values, size=len(values), replace=True)) for _ in range(n_resamples)]
-    alpha = (1 - level) / 2
-    return float(np.quantile(stats, alpha)), float(np.quantile(stats, 1 - alpha))
+    with warnings.catch_warnings():  # arch 7 announces its move to numpy Generators; the seeded RandomState stays
+        warnings.simplefilter("ignore", FutureWarning)
+        _, ci = library.get_interval_estimates(
+            {"runs": values.reshape(-1, 1)},
+            lambda scores: np.array([metrics.aggregate_iqm(scores)]),
+            reps=n_resamples,
+            confidence_interval_size=level,
+            random_state=np.random.RandomState(seed),
+        )
+    return float(ci["runs"][0, 0]), float(ci["runs"][1, 0])

@@ -31,7 +31,7 @@ from train import ZOO_DIR
 from train.eval.scoring import family_means, iqm, iqm_ci, scenario_means
 from train.leaderboard.jobs import Job, evaluate
 from train.leaderboard.registry import BUILTIN, policy_content_hash, policy_spec
-from train.leaderboard.suite import SUITE_VERSION, SUITES, build_jobs
+from train.leaderboard.suite import DEFAULT_SEEDS, SUITE_VERSION, SUITES, build_jobs
 
 __all__ = ["evaluate_runs", "report", "ship", "shipped_run"]
 
@@ -58,6 +58,13 @@ def shipped_run(runs: list[Path]) -> Path:
     return min(runs, key=lambda r: selection(r)["score"])
 
 
+def best_classical(records: dict[str, list[dict[str, Any]]], env_id: str) -> tuple[str, dict[str, float]]:
+    """The classical built-in with the lowest score over the jobs (the mean of scenario means), and its summary."""
+    summaries = {name: _summary(rs, env_id) for name, rs in records.items() if name in BUILTIN}
+    name = min(summaries, key=lambda n: summaries[n]["score"])
+    return name, summaries[name]
+
+
 def selected_policy(run: Path) -> str:
     """The leaderboard name of a run's selected checkpoint (an SB3 zip or an ARS ``policy.npz``)."""
     best = run / "best"
@@ -79,9 +86,18 @@ def evaluate_runs(
         first = first or jobs
         out[str(run)] = evaluate(jobs, workers=workers)
     env_id = json.loads((runs[0] / "config.json").read_text())["args"]["env"]
-    lqr = BUILTIN["lqr_integral"]
-    lqr_jobs = [Job(lqr.name, env_id, j.scenario, j.seed, dict(lqr.env_kwargs), SUITE_VERSION) for j in first]
-    out["lqr_integral"] = evaluate(lqr_jobs, workers=workers)
+    out.update(classical_on(first, env_id, policy_spec(selected_policy(runs[0])).track, workers))
+    return out
+
+
+def classical_on(jobs: list[Job], env_id: str, track: str, workers: int = 1) -> dict[str, list[dict[str, Any]]]:
+    """Every classical built-in of ``track`` flown on the (scenario, seed) of ``jobs``, on ``env_id`` (by name)."""
+    out = {}
+    vehicle = hv_envs.ENV_IDS[env_id].vehicle
+    for spec in BUILTIN.values():
+        if spec.track == track and vehicle in spec.vehicles:
+            same = [Job(spec.name, env_id, j.scenario, j.seed, dict(spec.env_kwargs), SUITE_VERSION) for j in jobs]
+            out[spec.name] = evaluate(same, workers=workers)
     return out
 
 
@@ -113,21 +129,58 @@ KEYS = ("nominal", "design_scenario", "design", "held_out", "held_out_covered", 
 
 
 def report(runs: list[Path], records: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
-    """Per-seed, IQM and shipped-seed summaries and their ratios to ``lqr_integral``."""
+    """Per-seed, IQM (``rliable``) and shipped-seed summaries, and their ratios.
+
+    To ``lqr_integral`` and to the best classical built-in of the agent's track, both flown on the
+    same jobs.
+    """
     env_id = json.loads((runs[0] / "config.json").read_text())["args"]["env"]
-    lqr = _summary(records["lqr_integral"], env_id)
     seeds = {str(r): _summary(records[str(r)], env_id) for r in runs}
     shipped = str(shipped_run(runs))
-    out: dict[str, Any] = {"env_id": env_id, "lqr_integral": lqr, "seeds": seeds, "shipped": shipped}
+    out: dict[str, Any] = {"env_id": env_id, "seeds": seeds, "shipped": shipped, "test_seeds": list(DEFAULT_SEEDS)}
     out["validation"] = {str(r): selection(r) for r in runs}
+    return {**out, **_comparisons(seeds, shipped, records, env_id)}
+
+
+#: The evaluation seeds of the cards written before the default suite flew ten (suite version 2).
+_FIRST_CARD_SEEDS = (0, 1, 2)
+
+
+def refresh_comparisons(name: str, workers: int = 1) -> Path:
+    """Re-take a shipped card's ratios: ``lqr_integral`` and every classical built-in of its track on its jobs.
+
+    The card keeps its seeds' test scores (its training runs need not exist here); the classical
+    policies fly the same scenarios on the card's evaluation seeds.
+    """
+    path = ZOO_DIR / name / "card.json"
+    card = json.loads(path.read_text())
+    summary = card["summary"]
+    seeds = tuple(summary.get("test_seeds", _FIRST_CARD_SEEDS))
+    spec = policy_spec(f"zoo/{name}")
+    jobs = [j for j in build_jobs(SUITES["default"], [spec]) if j.seed in seeds]
+    records = classical_on(jobs, card["env_id"], spec.track, workers)
+    summary.update(_comparisons(summary["seeds"], summary["shipped"], records, card["env_id"]), test_seeds=list(seeds))
+    path.write_text(json.dumps(card, indent=2, sort_keys=True, default=str))
+    return path
+
+
+def _comparisons(
+    seeds: dict[str, dict[str, float]], shipped: str, records: dict[str, list[dict[str, Any]]], env_id: str
+) -> dict[str, Any]:
+    """IQM over seeds with its CI, and every ratio to ``lqr_integral`` and to the best classical built-in."""
+    lqr = _summary(records["lqr_integral"], env_id)
+    best_name, best = best_classical(records, env_id)
+    out: dict[str, Any] = {"lqr_integral": lqr, "best_classical": {"name": best_name, **best}}
     for key in KEYS:
-        values = np.array([seeds[str(r)][key] for r in runs])
+        values = np.array([seeds[run][key] for run in seeds])
         out.setdefault("iqm", {})[key] = iqm(values)
         out.setdefault("iqm_ci", {})[key] = iqm_ci(values)
         out.setdefault("ratio_iqm", {})[key] = iqm(values) / lqr[key]
         out.setdefault("ratio_shipped", {})[key] = seeds[shipped][key] / lqr[key]
+        out.setdefault("ratio_iqm_best", {})[key] = iqm(values) / best[key]
+        out.setdefault("ratio_shipped_best", {})[key] = seeds[shipped][key] / best[key]
     for key in ("departures", "design_departures"):
-        out[key] = {"shipped": seeds[shipped][key], "lqr_integral": lqr[key]}
+        out[key] = {"shipped": seeds[shipped][key], "lqr_integral": lqr[key], "best_classical": best[key]}
     return out
 
 
@@ -258,7 +311,8 @@ def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
     from train.agents.ars import observes_dead_reckoning
 
     s = card["summary"]
-    lqr = s["lqr_integral"]
+    lqr, best = s["lqr_integral"], s.get("best_classical")
+    seeds = s.get("test_seeds", _FIRST_CARD_SEEDS)
     lines = [
         f"# Zoo agent `{name}`",
         "",
@@ -276,11 +330,16 @@ def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
         f"- git revision at training: {card['git_revision']}",
         "- learning curves of every seed: `learning_curve.png`",
         "",
-        "## Test: leaderboard default suite, seeds 0-2 (score: lower is better; departure = 10)",
+        f"## Test: leaderboard default suite, seeds {seeds[0]}-{seeds[-1]} (score: lower is better; departure = 10)",
         "",
         "| | nominal | design scenario | design family | held-out family | held-out, covered by training | all |",
         "|---|---|---|---|---|---|---|",
         "| `lqr_integral` | " + " | ".join(_fmt(lqr[k]) for k in KEYS) + " |",
+        *(
+            [f"| best classical of its track: `{best['name']}` | " + " | ".join(_fmt(best[k]) for k in KEYS) + " |"]
+            if best
+            else []
+        ),
         f"| shipped seed {card['seed']} | " + " | ".join(_fmt(s["seeds"][s["shipped"]][k]) for k in KEYS) + " |",
         "| IQM over seeds [95 % CI] | "
         + " | ".join(
@@ -292,10 +351,23 @@ def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
         + " |",
         "| ratio to lqr_integral, shipped | " + " | ".join(_ratio(s["ratio_shipped"][k]) for k in KEYS) + " |",
         "| ratio to lqr_integral, IQM | " + " | ".join(_ratio(s["ratio_iqm"][k]) for k in KEYS) + " |",
+        *(
+            [
+                "| ratio to the best classical, shipped | "
+                + " | ".join(_ratio(s["ratio_shipped_best"][k]) for k in KEYS)
+                + " |",
+                "| ratio to the best classical, IQM | "
+                + " | ".join(_ratio(s["ratio_iqm_best"][k]) for k in KEYS)
+                + " |",
+            ]
+            if best
+            else []
+        ),
         "",
         f"Departures: shipped {s['departures']['shipped']:.0%} of test episodes "
         f"({s['design_departures']['shipped']:.0%} on nominal and design), `lqr_integral` "
-        f"{s['departures']['lqr_integral']:.0%} ({s['design_departures']['lqr_integral']:.0%}).",
+        f"{s['departures']['lqr_integral']:.0%} ({s['design_departures']['lqr_integral']:.0%})"
+        + (f", `{best['name']}` {best['departures']:.0%} ({best['design_departures']:.0%})." if best else "."),
         "",
         "| seed run | selected at | validation score | nominal | design scenario | held-out | departures |",
         "|---|---|---|---|---|---|---|",
@@ -360,13 +432,19 @@ def ablation_table(runs: list[Path], workers: int = 1) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _pairs(summary: dict[str, Any], shipped: str, over_seeds: str, keys: tuple[str, ...]) -> str:
+    nan = float("nan")
+    pick = lambda name, k: summary.get(name, {}).get(k, nan)  # noqa: E731
+    return ", ".join(f"{_ratio(pick(shipped, k))} / {_ratio(pick(over_seeds, k))}" for k in keys)
+
+
 def zoo_summary() -> str:
     """Markdown: every zoo agent's shipped seed and IQM against ``lqr_integral``, per id (from the cards)."""
     lines = [
         "| id | agent | nominal (lqr) | design scenario (lqr) | held-out (lqr) | held-out covered by training (lqr) | "
-        "ratio shipped: nominal / design / held-out / covered | ratio IQM over seeds: the same | departures (lqr) | "
-        "training |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "ratio to lqr_integral, shipped / IQM: nominal, design, held-out, covered | best classical of its track | "
+        "ratio to it, shipped / IQM: the same | departures (lqr, best) | training |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     cards = [json.loads(p.read_text()) | {"name": p.parent.name} for p in sorted(ZOO_DIR.glob("*/card.json"))]
     for card in sorted((c for c in cards if "summary" in c), key=lambda c: (c["env_id"], c["name"])):
@@ -375,11 +453,13 @@ def zoo_summary() -> str:
         keys = ("nominal", "design_scenario", "held_out", "held_out_covered")
         nan = float("nan")
         cells = [f"{_fmt(shipped.get(k, nan))} ({_fmt(lqr.get(k, nan))})" for k in keys]
-        ratios = " / ".join(_ratio(s["ratio_shipped"].get(k, nan)) for k in keys)
-        iqm_ratios = " / ".join(_ratio(s["ratio_iqm"].get(k, nan)) for k in keys)
+        best = s.get("best_classical", {"name": "–"})
+        ratios = _pairs(s, "ratio_shipped", "ratio_iqm", keys)
+        best_ratios = _pairs(s, "ratio_shipped_best", "ratio_iqm_best", keys)
         lines.append(
-            f"| {card['env_id']} | `zoo/{card['name']}` | {' | '.join(cells)} | {ratios} | {iqm_ratios} | "
-            f"{s['departures']['shipped']:.0%} ({s['departures']['lqr_integral']:.0%}) | "
+            f"| {card['env_id']} | `zoo/{card['name']}` | {' | '.join(cells)} | {ratios} | `{best['name']}` | "
+            f"{best_ratios} | {s['departures']['shipped']:.0%} ({s['departures']['lqr_integral']:.0%}, "
+            f"{s['departures'].get('best_classical', nan):.0%}) | "
             f"{(card['wall_time_s'] or 0) / 60:.1f} min, {(card['env_steps_per_s'] or 0):.0f} env-steps/s |"
         )
     return "\n".join(lines) + "\n"
@@ -404,9 +484,16 @@ def main(argv: list[str] | None = None) -> None:
     sub.add_parser("summary", help="print every zoo agent against lqr_integral (markdown, from the cards)")
     c = sub.add_parser("card", help="rewrite a shipped agent's README.md from its card.json")
     c.add_argument("name")
+    f = sub.add_parser("compare", help="re-take a shipped card's ratios (lqr_integral, best classical) and its README")
+    f.add_argument("names", nargs="+", help="zoo agent names (train/zoo/<name>)")
+    f.add_argument("--workers", type=int, default=1)
     a = parser.parse_args(argv)
     if a.command == "card":
         print(rewrite_card(a.name))
+        return
+    if a.command == "compare":
+        for name in a.names:
+            print(refresh_comparisons(name, a.workers), rewrite_card(name))
         return
     if a.command == "summary":
         print(zoo_summary())

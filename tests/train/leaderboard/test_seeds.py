@@ -90,14 +90,17 @@ def _records(scale):
     return rows
 
 
-def test_report_compares_every_seed_and_their_iqm_with_lqr_integral_on_the_same_jobs(tmp_path):
+def test_report_compares_every_seed_and_their_iqm_with_lqr_integral_and_the_best_classical_on_the_same_jobs(tmp_path):
     from train.leaderboard.seeds import report
 
     runs = [_fake_run(tmp_path, s, v) for s, v in ((0, 0.5), (1, 0.2), (2, 0.9))]
     records = {str(r): _records(k) for r, k in zip(runs, (1.0, 2.0, 4.0), strict=True)}
     records["lqr_integral"] = _records(1.0)
+    records["fuzzy_nominal"] = _records(0.5)  # a better classical policy of the same track, on the same jobs
     out = report(runs, records)
-    assert out["shipped"] == str(runs[1])
+    assert out["shipped"] == str(runs[1]) and out["best_classical"]["name"] == "fuzzy_nominal"
+    assert out["ratio_shipped_best"]["nominal"] == pytest.approx(4.0)
+    assert out["ratio_iqm_best"]["score"] == pytest.approx(2 * np.mean([1.0, 2.0, 4.0]))
     assert out["ratio_shipped"]["nominal"] == pytest.approx(2.0)
     assert out["iqm"]["design_scenario"] == pytest.approx(np.mean([2.0, 4.0, 8.0]))
     assert out["ratio_iqm"]["score"] == pytest.approx(np.mean([1.0, 2.0, 4.0]))
