@@ -1,7 +1,7 @@
 r"""Rigid control-oriented model (CRM) of the Bolender–Doman air-breathing hypersonic vehicle.
 
 The rigid-body part of Parker et al. (2007), exactly seed 000's equations (1)–(5) with the
-``g`` that seed 000's eq. (3) dropped restored (``../shared/reference/models.md`` §2.2, pitfall
+``g`` that seed 000's eq. (3) dropped restored (``docs/models.md`` §2.2, pitfall
 §5.1). US customary units, per unit span: ft, slug/ft, lbf/ft, s; angles in rad.
 
 .. math::
@@ -53,7 +53,7 @@ class Input(IntEnum):
 class CRMParams:
     """Rigid parameters of the Parker et al. (2007) CRM, per unit span.
 
-    Every value is from ``../shared/reference/models.md`` §2.3 and
+    Every value is from ``docs/models.md`` §2.3 and
     ``flexible_coefficients.md`` §1, where three public transcriptions agree digit for digit
     (sources [S6], [S8]). Angles in the fits are in rad.
     """

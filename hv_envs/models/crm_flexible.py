@@ -3,7 +3,7 @@
 **CRM flexible (calibrated; the published coupling table is not reproduced).** The rigid
 coefficients are those of :class:`~hv_envs.models.crm.CRMParams` (one source, no copy). The
 flexible-coupling coefficients of Parker et al. 2007 / Fiorentini et al. 2009 Table 1 could not
-be found in any reachable source (``../shared/reference/flexible_coefficients.md``), so the
+be found in any reachable source (``docs/flexible_coefficients.md``), so the
 default coefficients are produced by :func:`calibrate` from stated targets. A user holding the
 published table can put it into :class:`FlexibleCRMParams` and :func:`trim` at the published
 point tells whether the transcription is right (flexible_coefficients.md §4).
