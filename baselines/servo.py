@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
+from baselines.dead_reckoning import AnalyticRedundancy, DeadReckoner, require_h_v
 from baselines.linear import (
     ReferenceFeedforward,
     ScaledPlant,
@@ -67,6 +68,7 @@ __all__ = [
     "HARD_ACTUATOR_VALIDATION",
     "ROBUST_BARRIER",
     "SENSOR_FAULT_BOUNDS",
+    "DeadReckoningServoPolicy",
     "LQRServoPolicy",
     "cached_robust_servo_gains",
     "robust_servo_gains",
@@ -369,3 +371,55 @@ class LQRServoPolicy(LQRIntegralPolicy):
         increment = self._dt * self.scaled_error(observation)
         state["integral"] = conditional_integration(state["integral"], increment, command, -self.ki)
         return np.clip(command, -1.0, 1.0)
+
+
+class DeadReckoningServoPolicy(LQRServoPolicy):
+    """The servo with its integrators on dead-reckoned h and V: ``lqr_dead_reckoning``'s correction, 2-DOF.
+
+    A sensor gain ``f`` on h or V makes any servo that holds the MEASURED output on the reference
+    fly the true one at ``r / f``: exact measured tracking scores 0.372 on ``seed000_sensor_gain``
+    (``lqr_integral``'s 0.363 is its lag, not robustness). The integrators here take the measured
+    error minus the innovation of the analytic redundancies
+    (:class:`baselines.dead_reckoning.DeadReckoner`: measured minus dead-reckoned change of h and
+    V), so the loop settles on the TRUE reference under an h, V gain or bias, as
+    ``lqr_dead_reckoning`` does; the proportional action and the feedforward are the servo's.
+    It inherits the dead reckoning's assumptions: healthy alpha, theta, q sensors (a drifting
+    alpha reads as a climb) and the linear V redundancy's drift away from trim (nominal tracking
+    a few times the plain servo's).
+
+    Chosen on the sensor validation set (seeds 1000-1002, the rigid and the flexible vehicle),
+    against ``lqr_integral``'s gains and against correcting the h, V states of the feedback by
+    the innovation too: ``robust_servo``'s gains, integrators only (mean validation score 0.0997
+    rigid, 0.0981 flexible; ``lqr_integral``'s gains 0.1008 / 0.0999; corrected states 0.136 /
+    0.125 with ``lqr_integral``'s gains, a departure with the robust ones).
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        Full observation with the reference derivatives (:func:`baselines.linear.reference_env_kwargs`).
+    name : str
+        Leaderboard name.
+    """
+
+    def __init__(self, env: Any, name: str = "dead_reckoning_servo") -> None:
+        super().__init__(env, gains=cached_robust_servo_gains(env), name=name)
+        require_h_v(self.outputs, "DeadReckoningServoPolicy")
+        self.redundancy = AnalyticRedundancy(env)
+
+    def _initial_state(self, n: int) -> dict[str, np.ndarray]:
+        return {**super()._initial_state(n), "first": np.full((n, 2), np.nan), "predicted": np.zeros((n, 2))}
+
+    def _act(self, observation: np.ndarray, state: dict[str, np.ndarray]) -> np.ndarray:
+        x = self.scaled_state(observation)
+        reckoner = DeadReckoner(self.redundancy, self._dt)
+        reckoner.first, reckoner.predicted = state["first"], state["predicted"]
+        innovation = reckoner.innovation(x)
+        derivs, state["acceleration"] = self.feedforward.terms(observation, state["acceleration"])
+        x_star, u_star = self.feedforward.evaluate(derivs)
+        command = u_star - rows_matvec(self.kx, x - x_star) - rows_matvec(self.ki, state["integral"])
+        u = np.clip(command, -1.0, 1.0)
+        reckoner.advance(x, u)
+        state["first"], state["predicted"] = reckoner.first, reckoner.predicted
+        increment = self._dt * (self.scaled_error(observation) - innovation)
+        state["integral"] = conditional_integration(state["integral"], increment, command, -self.ki)
+        return u

@@ -136,3 +136,13 @@ def test_the_second_order_servo_tracks_the_prefilter_on_the_linear_plant():
     assert peaks["order 2"][0] < 10.0 and peaks["order 2"][1] < 1.0
     assert late[0] < 1.0 and late[1] < 0.02
     assert peaks["order 2"][0] < peaks["order 1"][0] / 5 < peaks["lqr_integral"][0] / 25
+
+
+def test_the_dead_reckoning_servo_settles_on_the_true_reference_under_seed_000s_sensor_gain(env):
+    from baselines.servo import DeadReckoningServoPolicy
+
+    # seed 000's F = diag(0.5, 0.5) and step-and-switch command, without omega(t): 250 s, the first level
+    faulty = gym.make(env.spec.id, scenario="seed000_sensor_gain_calm", episode_s=250.0, **SERVO_KWARGS)
+    plain = episode_metrics(run_episode(faulty, LQRServoPolicy(faulty, gains=cached_robust_servo_gains(faulty)), 0)[0])
+    reckoned = episode_metrics(run_episode(faulty, DeadReckoningServoPolicy(faulty), 0)[0])
+    assert not reckoned["departed"] and reckoned["score"] < 0.2 * plain["score"]  # the plain servo flies r / f

@@ -165,6 +165,12 @@ def _servo(env: Any, robust: bool) -> Any:
     return LQRServoPolicy(env, gains=cached_robust_servo_gains(env) if robust else None)
 
 
+def _dead_reckoning_servo(env: Any) -> Any:
+    from baselines.servo import DeadReckoningServoPolicy
+
+    return DeadReckoningServoPolicy(env)
+
+
 def _fuzzy_servo(env: Any, case: str) -> Any:
     from baselines.fuzzy.policy import FuzzyPDCPolicy, cached_design
     from baselines.servo import ACCELERATION_LAG_S
@@ -285,6 +291,13 @@ BUILTIN: dict[str, PolicySpec] = {
             "lqr_servo's feedforward and anti-windup on a multi-model LQR (lqr_integral's weights) whose 20 Hz loop "
             "stays stable for every sensor gain in seed 001's [0.4, 1] on the five rigid channels",
             FULL_SERVO, lambda env: _servo(env, robust=True), "baselines.servo",
+        ),
+        _builtin(
+            "dead_reckoning_servo",
+            "robust_servo with its integrators on dead-reckoned h and V (lqr_dead_reckoning's correction): the "
+            "loop settles on the TRUE reference under an h, V sensor gain or bias; assumes healthy alpha, theta, q "
+            "sensors",
+            FULL_SERVO, _dead_reckoning_servo, "baselines.servo",
         ),
         _builtin(
             "fuzzy_reliable_actuator_servo",
