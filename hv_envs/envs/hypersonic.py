@@ -160,20 +160,7 @@ class HypersonicEnv(TaskView, gym.Env[np.ndarray, np.ndarray]):
 
     ## Version History
 
-    * v0: initial release. Changes before the first tagged release: the ``last_action`` entries
-      reported the action of the step before the previous one (fixed; the zoo agents trained
-      with that lag were re-evaluated with the fix). The env became the one-row view of the
-      batched core (:class:`hv_envs.core.BatchCore`): fault draws (bounded factors, noise, random
-      walks) now come from counter-based Philox streams keyed per episode, so randomized
-      scenarios draw other values than before for the same seed (deterministic scenarios fly
-      the same trajectories); ``info["faults"]`` reports actuator faults as applied during the
-      step (was: evaluated at its end, one step early at an onset). The default reward became
-      ``"tracking"`` (clipped linear errors, an action-rate penalty, a survival term and a lump
-      departure penalty; v0's quadratic reward with its effort penalty on the deviation from trim
-      and 4 per step left on departure is ``reward="quadratic"``), and the observation gained the
-      optional ``reference_rate`` and ``output_rates`` blocks and incremental actions. A zero
-      divisor inside the compiled step (a stage at V = 0) ends the episode as
-      ``non_finite_state`` (it raised ``ZeroDivisionError``).
+    * v0: initial release; the changes made before the first tagged release are in ``CHANGELOG.md``.
 
     ## Example
 

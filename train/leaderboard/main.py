@@ -40,7 +40,7 @@ from train.leaderboard.jobs import Job, fly_group, group_jobs
 from train.leaderboard.plots import write_plots
 from train.leaderboard.registry import BUILTIN, TRACKS, PolicySpec, check_policy, policy_spec, zoo_specs
 from train.leaderboard.suite import SUITE_VERSION, SUITES, Filters, build_jobs
-from train.leaderboard.tables import write_markdown, write_records
+from train.leaderboard.tables import top_rows, write_markdown, write_records, write_top_rows
 
 __all__ = ["ROOT", "RunResult", "default_policies", "main", "run"]
 
@@ -209,11 +209,19 @@ def _write_outputs(records: list[dict[str, Any]], suite: Any, specs: dict[str, P
         default_markdown = default_out / "LEADERBOARD.md"
     out_dir = out_dir or default_out
     out_dir.mkdir(parents=True, exist_ok=True)
-    markdown = markdown or default_markdown
     paths = write_records(records, out_dir)
     paths += write_plots(records, suite, specs, out_dir)
-    write_markdown(records, suite, markdown, specs)
-    return [markdown, *paths]
+    write_markdown(records, suite, markdown or default_markdown, specs)
+    paths.insert(0, markdown or default_markdown)
+    readme = ROOT / "README.md"
+    if (
+        full
+        and suite.name == "default"
+        and markdown is None
+        and write_top_rows(readme, top_rows(records, suite, specs))
+    ):
+        paths.append(readme)
+    return paths
 
 
 def _slug(policies: list[str], filters: Filters) -> str:

@@ -30,9 +30,11 @@ __all__ = [
     "committed",
     "competition_ranks",
     "summarize",
+    "top_rows",
     "unrecoverable",
     "write_markdown",
     "write_records",
+    "write_top_rows",
 ]
 
 #: Record fields that say when and where an episode flew, not what it is: kept out of committed tables.
@@ -333,6 +335,45 @@ def write_markdown(records: list[dict[str, Any]], suite: Suite, path: Path, spec
         "",
     ]
     path.write_text("\n".join(lines))
+
+
+#: The README's block of leaderboard top rows, rewritten by a full default run (:func:`write_top_rows`).
+TOP_ROWS_BEGIN, TOP_ROWS_END = (
+    "<!-- top-rows:begin (python -m train.leaderboard writes this block) -->",
+    "<!-- top-rows:end -->",
+)
+
+
+def top_rows(records: list[dict[str, Any]], suite: Suite, specs: dict[str, PolicySpec], n: int = 3) -> list[str]:
+    """The first ``n`` rows of each ranked track per vehicle, and each vehicle's best oracle, as one table."""
+    lost = unrecoverable(records, specs)
+    summary = summarize(records, lost)
+    lines = ["| vehicle | track | rank | policy | score [95 % CI] | nominal | design | held-out | departures |",
+             "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for vehicle in suite.scenarios:
+        for track in TRACKS:
+            rows = sorted(((p, v) for (veh, p), v in summary.items() if veh == vehicle and specs[p].track == track),
+                          key=lambda kv: kv[1]["score"])  # fmt: skip
+            ranked = track in RANKED_TRACKS
+            ranks = competition_ranks([v["score"] for _, v in rows]) if ranked else ["–"] * len(rows)
+            for rank, (policy, v) in list(zip(ranks, rows, strict=True))[: n if ranked else 1]:
+                lines.append(
+                    f"| {vehicle} | {track} | {rank} | `{policy}` | {_fmt(v['score'])} "
+                    f"[{_fmt(v['ci'][0])}, {_fmt(v['ci'][1])}] | {_fmt(v['nominal'])} | {_fmt(v['design'])} | "
+                    f"{_fmt(v['held_out'])} | {_departures(v)} |"
+                )
+    return lines
+
+
+def write_top_rows(readme: Path, lines: list[str]) -> bool:
+    """Replace the README's top-rows block by ``lines``; False (nothing written) if it has no such block."""
+    text = readme.read_text() if readme.is_file() else ""
+    if TOP_ROWS_BEGIN not in text or TOP_ROWS_END not in text:
+        return False
+    head, rest = text.split(TOP_ROWS_BEGIN, 1)
+    _, tail = rest.split(TOP_ROWS_END, 1)
+    readme.write_text(head + TOP_ROWS_BEGIN + "\n" + "\n".join(lines) + "\n" + TOP_ROWS_END + tail)
+    return True
 
 
 def committed(record: dict[str, Any]) -> dict[str, Any]:

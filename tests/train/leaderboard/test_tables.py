@@ -103,3 +103,15 @@ def test_episodes_no_oracle_flew_leave_every_ranking_score_and_gaps_are_shared_o
     assert "hard, *1 unrecoverable*" in text and "(not ranked)" in text
     # the gap on the stuck elevator's recoverable seed 0: lqr_integral 10.0, the oracle 0.2, p 5.1 -> 0.50
     assert f"| {stuck} | 10.000 | 0.200 | 0.50 |" in text
+
+
+def test_the_readmes_top_rows_block_is_rewritten_and_nothing_else(tmp_path):
+    from train.leaderboard.tables import TOP_ROWS_BEGIN, TOP_ROWS_END, write_top_rows
+
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# title\n\n{TOP_ROWS_BEGIN}\nold\n{TOP_ROWS_END}\n\nrest\n")
+    assert write_top_rows(readme, ["| a |", "| b |"])
+    assert readme.read_text() == f"# title\n\n{TOP_ROWS_BEGIN}\n| a |\n| b |\n{TOP_ROWS_END}\n\nrest\n"
+    plain = tmp_path / "OTHER.md"
+    plain.write_text("no block\n")
+    assert not write_top_rows(plain, ["| a |"]) and plain.read_text() == "no block\n"
