@@ -36,7 +36,7 @@ import numpy as np
 
 import hv_envs
 from baselines.policy import rows_matvec
-from train.agents.residual import DirectLaw, ResidualAgent, ResidualLaw
+from train.agents.residual import SERVO_BASES, DirectLaw, ResidualAgent, ResidualLaw, ServoLaw
 from train.agents.training_env import TrainingSampler
 from train.agents.validation import ValidationLog, append_row, first_episodes, validation_score
 from train.eval.provenance import git_revision
@@ -53,7 +53,7 @@ __all__ = [
 ]
 
 #: What an ARS linear policy can act on.
-BASES = ("lqr_integral", "lqr_dead_reckoning", "none")
+BASES = ("lqr_integral", "lqr_dead_reckoning", *SERVO_BASES, "none")
 
 #: How cards and leaderboard descriptions name a pure policy with ``innovations=True``.
 OBSERVER_FEATURES = "observing the dead reckoning's integral and innovations"
@@ -81,8 +81,10 @@ class ARSArgs:
     """Authority on the integrator's input (scaled units; 0.3 in the ablation: far less gain, see the campaign)."""
     input_bound: float = 0.2
     base: str = "lqr_integral"
-    """The law the linear policy acts on: a residual on ``"lqr_integral"`` or ``"lqr_dead_reckoning"``
-    (:class:`baselines.dead_reckoning.DeadReckoningLQR`), or ``"none"`` (pure RL, ``M = 0`` holds trim)."""
+    """The law the linear policy acts on: a residual on ``"lqr_integral"``, ``"lqr_dead_reckoning"``
+    (:class:`baselines.dead_reckoning.DeadReckoningLQR`) or a servo of
+    :data:`train.agents.residual.SERVO_BASES` (:class:`train.agents.residual.ServoLaw`), or
+    ``"none"`` (pure RL, ``M = 0`` holds trim)."""
     innovations: bool = False
     """Observe :meth:`train.agents.residual.ResidualLaw.innovation` (measured minus predicted h, V change); a pure
     policy (``base="none"``) also the dead-reckoned error integral (:class:`train.agents.residual.DirectLaw`)."""
@@ -125,10 +127,13 @@ class LinearResidual:
         return np.clip(rows_matvec(self.weights, self.features(obs)), -1.0, 1.0), None
 
 
-def _env_kwargs(env_id: str) -> dict[str, Any]:
+def _env_kwargs(args: ARSArgs) -> dict[str, Any]:
+    """The RL env kwargs of the id; a servo base also reads the reference's rate and acceleration."""
+    from baselines.linear import reference_env_kwargs
     from train.agents.sb3 import default_env_kwargs
 
-    return default_env_kwargs(env_id)
+    servo = reference_env_kwargs(2) if args.base in SERVO_BASES else {}
+    return {**default_env_kwargs(args.env), **servo}
 
 
 def _episode_s(args: ARSArgs) -> float:
@@ -137,7 +142,7 @@ def _episode_s(args: ARSArgs) -> float:
     return 100.0 if args.env.startswith("Flexible") else 60.0
 
 
-Law = ResidualLaw | DirectLaw
+Law = ResidualLaw | ServoLaw | DirectLaw
 
 
 def _fly(venv: Any, law: Law, policies: list[LinearResidual], seeds: list[int]) -> tuple[np.ndarray, int]:
@@ -182,6 +187,9 @@ def make_law(env: gym.Env, law: dict[str, Any]) -> Law:
     base = law.get("base", "lqr_integral")
     if base == "none":
         return DirectLaw(env, innovations=bool(law.get("innovations", False)))
+    if base in SERVO_BASES:
+        return ServoLaw(env, base, float(law["ref_bound"]), float(law["input_bound"]),
+                        innovations=bool(law.get("innovations", False)))  # fmt: skip
     return ResidualLaw(
         env,
         ref_bound=float(law["ref_bound"]),
@@ -231,7 +239,7 @@ def train(args: ARSArgs) -> Path:
     kind = "linear" if args.base == "none" else "residual"
     out = Path(args.out or Path("runs") / "ars" / f"ars_{kind}_{args.env}_s{args.seed}")
     out.mkdir(parents=True, exist_ok=True)
-    env_kwargs = _env_kwargs(args.env)
+    env_kwargs = _env_kwargs(args)
     bounds = _law_description(args)
     law = make_law(gym.make(args.env, **env_kwargs), bounds)
     sampler = TrainingSampler(hv_envs.ENV_IDS[args.env].target, _episode_s(args))

@@ -26,7 +26,19 @@ import numpy as np
 
 from baselines.policy import rows_matvec
 
-__all__ = ["CriticWarmup", "DirectLaw", "ResidualAgent", "ResidualLaw", "ResidualVecEnv", "zero_last_layer"]
+__all__ = [
+    "SERVO_BASES",
+    "CriticWarmup",
+    "DirectLaw",
+    "ResidualAgent",
+    "ResidualLaw",
+    "ResidualVecEnv",
+    "ServoLaw",
+    "zero_last_layer",
+]
+
+#: The servos a :class:`ServoLaw` can stand on, and whether each integrates dead-reckoned h and V.
+SERVO_BASES = {"lqr_servo": False, "robust_servo": False, "dead_reckoning_servo": True}
 
 #: Integral entries of the agent's observation: ``z / INTEGRAL_OBS_S``.
 INTEGRAL_OBS_S = 10.0
@@ -158,7 +170,69 @@ class ResidualLaw:
             if self.dead_reckoning:
                 shift = shift + innovation
             self.reckoner.advance(x, u)
-        self.z = self.z + self.dt * (e - shift)
+        self._integrate(self.dt * (e - shift))
+
+    def _integrate(self, increment: np.ndarray) -> None:
+        """Add one step's input to the integral (a servo freezes a channel that would deepen a saturation)."""
+        self.z = self.z + increment
+
+
+class ServoLaw(ResidualLaw):
+    """:class:`ResidualLaw` on a two-degree-of-freedom servo (:class:`baselines.servo.LQRServoPolicy`).
+
+    The base action is the servo's ``u* - Kx (x - x*) - Ki z`` (its feedforward of the reference
+    and its derivatives, its gains), the integral under the servo's conditional integration; the
+    agent acts where it acts on ``lqr_integral``: a shift of the integrator's input and a bounded
+    input. With a zero residual the law IS the servo.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        Full observation with the reference derivatives (:func:`baselines.linear.reference_env_kwargs`).
+    base : str
+        A key of :data:`SERVO_BASES`.
+    ref_bound, input_bound, innovations : see :class:`ResidualLaw`
+    """
+
+    def __init__(self, env: gym.Env, base: str, ref_bound: float = 1.0, input_bound: float = 0.2,
+                 innovations: bool = False) -> None:  # fmt: skip
+        from baselines.servo import LQRServoPolicy, cached_robust_servo_gains
+
+        if base not in SERVO_BASES:
+            raise ValueError(f"base={base!r} is not allowed; allowed: {sorted(SERVO_BASES)}")
+        super().__init__(env, ref_bound, input_bound, innovations=innovations, dead_reckoning=SERVO_BASES[base])
+        gains = None if base == "lqr_servo" else cached_robust_servo_gains(env)
+        servo = LQRServoPolicy(env, gains=gains)
+        self.kx, self.ki, self.feedforward = servo.kx, servo.ki, servo.feedforward
+        self.acceleration = np.zeros((0, len(self.e_index)))
+        self._command = np.zeros((0, self.kx.shape[0]))
+
+    def reset(self, n: int, rows: np.ndarray | None = None) -> None:
+        """:meth:`ResidualLaw.reset`, and the servo's lag on the reference acceleration."""
+        if self.acceleration.shape[0] != n or rows is None:
+            self.acceleration = np.zeros((n, len(self.e_index)))
+        else:
+            self.acceleration[rows] = 0.0
+        super().reset(n, rows)
+
+    def act(self, obs: np.ndarray, residual: np.ndarray) -> np.ndarray:
+        """The env action for the env observation ``obs`` and the agent's action; advances the law."""
+        residual = np.clip(np.asarray(residual, dtype=float).reshape(obs.shape[0], self.n_act), -1.0, 1.0)
+        x = self._scaled_state(obs)
+        p = len(self.e_index)
+        derivs, self.acceleration = self.feedforward.terms(np.asarray(obs, dtype=float), self.acceleration)
+        x_star, u_star = self.feedforward.evaluate(derivs)
+        command = u_star - rows_matvec(self.kx, x - x_star) - rows_matvec(self.ki, self.z)
+        command = command + self.input_bound * residual[:, p:]
+        self._command = command
+        u = np.clip(command, -1.0, 1.0)
+        self.advance(obs, u, self.ref_bound * residual[:, :p], x)
+        return u.astype(np.float32)
+
+    def _integrate(self, increment: np.ndarray) -> None:
+        from baselines.linear import conditional_integration
+
+        self.z = conditional_integration(self.z, increment, self._command, -self.ki)
 
 
 class DirectLaw:

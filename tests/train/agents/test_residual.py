@@ -198,3 +198,22 @@ def test_a_validation_log_refuses_rows_of_other_columns(tmp_path):
     with pytest.raises(ValueError, match="start a new run directory"):
         append_row(tmp_path / "v.csv", {"timesteps": 2, "score/new": 0.1, "score": 0.4})
     assert len((tmp_path / "v.csv").read_text().splitlines()) == 3
+
+
+@pytest.mark.parametrize("base", ["lqr_servo", "dead_reckoning_servo"])
+def test_a_zero_residual_on_a_servo_law_flies_the_servo(base):
+    from baselines.linear import reference_env_kwargs
+    from train.agents.residual import ServoLaw
+    from train.eval.runner import Episode, fly, single_env
+    from train.leaderboard.registry import build_policy
+
+    env_id, kwargs = "HypersonicSensorFault-v0", {**KWARGS, **reference_env_kwargs(2), "episode_s": 30.0}
+    env = single_env(env_id, kwargs)
+    law = ServoLaw(env, base)
+    episodes = [Episode("seed000_sensor_gain_calm", 0), Episode("sensor_bias_h_medium", 1)]
+    agent = fly(ResidualAgent(_Zero(), law, lambda o: o), env_id, kwargs, episodes)
+    servo = fly(build_policy(base, env), env_id, kwargs, episodes)
+    for a, s in zip(agent, servo, strict=True):
+        assert a["score"] == pytest.approx(s["score"], rel=1e-9) and a["steps"] == s["steps"] == 600
+    with pytest.raises(ValueError, match="base='lqr_integral' is not allowed"):
+        ServoLaw(env, "lqr_integral")
