@@ -282,14 +282,19 @@ class ReferenceFeedforward:
                 f"{reference_env_kwargs(order)}"
             )
         self.pi, self.gamma = feedforward_gains(plant.A, plant.B, plant.C, order)
-        self._names = names
-        self._ty_inv = 1.0 / np.diag(plant.Ty)
+        # x* and u* as one product each: [Pi_0 Pi_1 ...] on [r, r_dot, ...]
+        self._pi, self._gamma = np.hstack(self.pi), np.hstack(self.gamma)
+        self._names = tuple(name for pair in names for name in pair)
+        p = plant.C.shape[0]
+        self._ty_inv = np.tile(1.0 / np.diag(plant.Ty), order + 1)
+        self._p = p
         dt = env.unwrapped.control_dt
         self._decay = float(np.exp(-dt / acceleration_lag_s)) if acceleration_lag_s > 0 else 0.0
 
     def derivatives(self, observation: np.ndarray) -> list[np.ndarray]:
         """Scaled ``r, r_dot, ...`` up to the order as observed, each ``(N, p)`` (output scale per s^i)."""
-        return [self.reader.read(observation, pair) * self._ty_inv for pair in self._names]
+        stacked = self.reader.read(observation, self._names) * self._ty_inv
+        return [stacked[:, i * self._p : (i + 1) * self._p] for i in range(self.order + 1)]
 
     def terms(self, observation: np.ndarray, lagged: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
         """The derivatives fed forward this step and the new state of the lag (``lagged``, ``(N, p)``, 0 at a start)."""
@@ -301,9 +306,8 @@ class ReferenceFeedforward:
 
     def evaluate(self, derivs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """``(x*, u*)`` of given scaled reference derivatives, shapes ``(N, n)`` and ``(N, m)``."""
-        x_star = sum(rows_matvec(p, r) for p, r in zip(self.pi, derivs, strict=True))
-        u_star = sum(rows_matvec(g, r) for g, r in zip(self.gamma, derivs, strict=True))
-        return x_star, u_star
+        stacked = np.concatenate(derivs, axis=1)
+        return rows_matvec(self._pi, stacked), rows_matvec(self._gamma, stacked)
 
 
 def conditional_integration(

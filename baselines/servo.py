@@ -315,7 +315,8 @@ def ship_used() -> list[Path]:
     """Write the robust gains this process has used into the package (:data:`SHIPPED_DIR`); return the paths."""
     paths = []
     for name, (key, kx, ki) in sorted(_USED.items()):
-        _write_gains(SHIPPED_DIR / name, key, kx, ki)
+        if _read_gains(SHIPPED_DIR / name, key) is None:  # unchanged gains keep their file (a zip carries a date)
+            _write_gains(SHIPPED_DIR / name, key, kx, ki)
         paths.append(SHIPPED_DIR / name)
     return paths
 

@@ -104,10 +104,9 @@ def shipped_name(ts: TSModel, case: str, bounded: bool, linear: bool, kwargs: di
 def _shipped(ts: TSModel, name: str, key: str) -> FuzzyDesign | None:
     """The shipped design of that name if it was made by this code on this model, else None (and say why)."""
     path = SHIPPED_DIR / name
-    if not path.is_file():
+    shipped_key = _shipped_key(path)
+    if shipped_key is None:
         return None
-    with np.load(path, allow_pickle=False) as data:
-        shipped_key = json.loads(str(data["meta"])).get("key")
     if shipped_key == key:
         return _load(ts, path)
     print(f"the shipped fuzzy design {name} was made by other synthesis code or another model (key {shipped_key}, "
@@ -169,9 +168,17 @@ def ship_used() -> list[Path]:
     SHIPPED_DIR.mkdir(exist_ok=True)
     paths = []
     for name, (key, design) in sorted(_USED.items()):
-        _save(design, SHIPPED_DIR / name, key)
+        if _shipped_key(SHIPPED_DIR / name) != key:  # an unchanged design keeps its file (a zip's bytes carry a date)
+            _save(design, SHIPPED_DIR / name, key)
         paths.append(SHIPPED_DIR / name)
     return paths
+
+
+def _shipped_key(path: Path) -> str | None:
+    if not path.is_file():
+        return None
+    with np.load(path, allow_pickle=False) as data:
+        return json.loads(str(data["meta"])).get("key")
 
 
 class FuzzyPDCPolicy(ClassicalPolicy):

@@ -16,7 +16,7 @@ import json
 import time
 from collections import defaultdict
 from dataclasses import asdict, dataclass, field
-from functools import cache
+from functools import cache, cached_property
 from typing import Any
 
 import hv_envs
@@ -54,7 +54,7 @@ class Job:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     suite_version: int = 0
 
-    @property
+    @cached_property
     def identity(self) -> dict[str, Any]:
         """Everything the episode depends on (module docstring); the policy by its CONTENT, not its name."""
         return {
@@ -71,7 +71,7 @@ class Job:
             "package_version": hv_envs.__version__,
         }
 
-    @property
+    @cached_property
     def key(self) -> str:
         """Identity of the job in a store: a digest of :attr:`identity` (the same content, the same key)."""
         return digest(json.dumps(self.identity, sort_keys=True, default=str).encode())

@@ -195,12 +195,15 @@ def run(
     if len(records) < len(jobs):
         return result  # interrupted on purpose (max_jobs): outputs are written by the run that completes
     full = set(policies) == set(default_policies()) and filters == ALL
-    result.outputs = _write_outputs(records, suite, specs, out_dir, markdown, full, policies, filters)
+    result.outputs = _write_outputs(
+        records, suite, specs, out_dir, markdown, full, policies, filters, executor, workers
+    )
     return result
 
 
 def _write_outputs(records: list[dict[str, Any]], suite: Any, specs: dict[str, PolicySpec], out_dir: Path | None,
-                   markdown: Path | None, full: bool, policies: list[str], filters: Filters) -> list[Path]:  # fmt: skip
+                   markdown: Path | None, full: bool, policies: list[str], filters: Filters, executor: str,
+                   workers: int | None) -> list[Path]:  # fmt: skip
     suffix = "" if suite.name == "default" else f"_{suite.name}"
     default_out = ROOT / "results" / f"leaderboard{suffix}"
     default_markdown = ROOT / f"LEADERBOARD{suffix}.md"
@@ -210,7 +213,7 @@ def _write_outputs(records: list[dict[str, Any]], suite: Any, specs: dict[str, P
     out_dir = out_dir or default_out
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = write_records(records, out_dir)
-    paths += write_plots(records, suite, specs, out_dir)
+    paths += write_plots(records, suite, specs, out_dir, executor, workers)
     write_markdown(records, suite, markdown or default_markdown, specs)
     paths.insert(0, markdown or default_markdown)
     readme = ROOT / "README.md"

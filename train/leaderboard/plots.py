@@ -2,7 +2,8 @@
 
 Every policy of a panel gets its own colour, line style and marker (:func:`styles`: 20 colours
 times 4 line styles before anything repeats), legends sit beside the axes, and figures are
-written at print resolution (:data:`DPI`).
+vector PDF (print quality at any size, and a third of a 200 dpi PNG's drawing time). The figures
+are drawn by the run's workers (:func:`train.eval.executors.run_units`).
 """
 
 from __future__ import annotations
@@ -16,13 +17,16 @@ import numpy as np
 
 from hv_envs.faults import SCENARIOS
 from hv_envs.metrics import DEPARTURE_SCORE
+from train.eval.executors import run_units
 from train.leaderboard.registry import TRACKS, PolicySpec
 from train.leaderboard.suite import Suite
 
-__all__ = ["DPI", "styles", "write_plots"]
+__all__ = ["FORMAT", "styles", "write_plots"]
 
-#: Resolution of every figure (dots per inch): sharp in print at a column's width.
-DPI = 200
+#: The figures' file format: vector graphics.
+FORMAT = "pdf"
+#: No creation date in the files: a rerun that flies the same episodes writes the same bytes.
+_METADATA = {"CreationDate": None}
 _TIERS = ("easy", "medium", "hard")
 
 
@@ -90,15 +94,18 @@ def _tracking_panel(axes: Any, records: list[dict[str, Any]], style: dict[str, d
     return handles
 
 
-def _tracking_figure(records: list[dict[str, Any]], specs: dict[str, PolicySpec], title: str, path: Path) -> None:
+def _tracking_figure(records: list[dict[str, Any]], track_of: dict[str, str], title: str, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    tracks = [t for t in TRACKS if any(specs[r["policy"]].track == t for r in records)]
+    tracks = [t for t in TRACKS if any(track_of[r["policy"]] == t for r in records)]
     fig, axes = plt.subplots(2, len(tracks), figsize=(6.5 * len(tracks) + 3, 5.5), squeeze=False, sharex="col",
                              layout="constrained")  # fmt: skip
     style = styles([r["policy"] for r in records])
     for col, track in enumerate(tracks):
-        selected = [r for r in records if specs[r["policy"]].track == track]
+        selected = [r for r in records if track_of[r["policy"]] == track]
         handles = _tracking_panel(axes[:, col], selected, style)
         axes[0, col].set_title(f"track {track}", fontsize=9)
         axes[0, col].legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6, frameon=False)
@@ -107,20 +114,22 @@ def _tracking_figure(records: list[dict[str, Any]], specs: dict[str, PolicySpec]
         axes[0, col].set_ylabel("Δh from trim (ft)")
         axes[1, col].set_ylabel("ΔV from trim (ft/s)")
     fig.suptitle(title, fontsize=10)
-    fig.savefig(path, dpi=DPI)
+    fig.savefig(path, metadata=_METADATA)
     plt.close(fig)
 
 
-def _severity_figure(records: list[dict[str, Any]], specs: dict[str, PolicySpec], bases: list[str],
-                     path: Path) -> None:  # fmt: skip
+def _severity_figure(records: list[dict[str, Any]], track_of: dict[str, str], bases: list[str], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    tracks = [t for t in TRACKS if any(specs[r["policy"]].track == t for r in records)]
+    tracks = [t for t in TRACKS if any(track_of[r["policy"]] == t for r in records)]
     fig, axes = plt.subplots(len(tracks), len(bases), figsize=(4 * len(bases) + 3, 3.4 * len(tracks)), squeeze=False,
                              layout="constrained")  # fmt: skip
     style = styles(sorted({r["policy"] for r in records}))
     for row, track in enumerate(tracks):
-        policies = sorted({r["policy"] for r in records if specs[r["policy"]].track == track})
+        policies = sorted({r["policy"] for r in records if track_of[r["policy"]] == track})
         for ax, base in zip(axes[row], bases, strict=True):
             for policy in policies:
                 means = []
@@ -137,17 +146,29 @@ def _severity_figure(records: list[dict[str, Any]], specs: dict[str, PolicySpec]
         for ax in axes[row]:
             ax.set_ylabel(f"mean score (log; lower is better, {DEPARTURE_SCORE:g} = departure)", fontsize=7)
         axes[row, -1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6, frameon=False)
-    fig.savefig(path, dpi=DPI)
+    fig.savefig(path, metadata=_METADATA)
     plt.close(fig)
 
 
-def write_plots(
-    records: list[dict[str, Any]], suite: Suite, specs: dict[str, PolicySpec], directory: Path
-) -> list[Path]:
-    """Tracking responses (the first seed flown, one figure per vehicle and scenario) and score against severity."""
-    import matplotlib
+def _draw(figure: tuple[str, Any]) -> None:
+    kind, args = figure
+    (_tracking_figure if kind == "tracking" else _severity_figure)(*args)
 
-    matplotlib.use("Agg")
+
+def write_plots(
+    records: list[dict[str, Any]],
+    suite: Suite,
+    specs: dict[str, PolicySpec],
+    directory: Path,
+    executor: str = "serial",
+    workers: int | None = None,
+) -> list[Path]:
+    """Tracking responses (the first seed flown, one figure per vehicle and scenario) and score against severity.
+
+    The figures are drawn by ``executor``'s workers (:func:`train.eval.executors.run_units`).
+    """
+    track_of = {name: spec.track for name, spec in specs.items()}
+    figures: list[tuple[str, Any]] = []
     written = []
     for vehicle, scenarios in suite.scenarios.items():
         on_vehicle = [r for r in records if r["vehicle"] == vehicle]
@@ -156,15 +177,18 @@ def write_plots(
             if not flown:
                 continue
             first = min(r["seed"] for r in flown)
-            path = directory / f"tracking_{vehicle}_{scenario}.png"
-            _tracking_figure([r for r in flown if r["seed"] == first], specs, f"{vehicle}: {scenario} (seed {first})",
-                             path)  # fmt: skip
+            path = directory / f"tracking_{vehicle}_{scenario}.{FORMAT}"
+            title = f"{vehicle}: {scenario} (seed {first})"
+            figures.append(("tracking", ([r for r in flown if r["seed"] == first], track_of, title, path)))
             written.append(path)
         flown = {r["scenario"] for r in on_vehicle}
         bases = sorted({SCENARIOS[s].name.rsplit("_", 1)[0] for s in flown if SCENARIOS[s].severity})
         bases = [b for b in bases if all(f"{b}_{t}" in flown for t in _TIERS)]
         if bases and on_vehicle:
-            path = directory / f"severity_{vehicle}.png"
-            _severity_figure(on_vehicle, specs, bases, path)
+            path = directory / f"severity_{vehicle}.{FORMAT}"
+            light = [{k: v for k, v in r.items() if k != "trace"} for r in on_vehicle]
+            figures.append(("severity", (light, track_of, bases, path)))
             written.append(path)
+    for _ in run_units(_draw, figures, executor, workers):
+        pass
     return written

@@ -328,8 +328,8 @@ def write_markdown(records: list[dict[str, Any]], suite: Suite, path: Path, spec
                          f"{f['step']}: {f['message'][:120]} |")  # fmt: skip
     lines += [
         "",
-        "Plots: `results/leaderboard/tracking_*.png` (first seed, true h and V against the reference, fault "
-        "onsets dotted, one panel per track) and `results/leaderboard/severity_*.png` (score against the severity "
+        "Plots: `results/leaderboard/tracking_*.pdf` (first seed, true h and V against the reference, fault "
+        "onsets dotted, one panel per track) and `results/leaderboard/severity_*.pdf` (score against the severity "
         "tier); per-episode records with package version, suite version, env ids and seeds: "
         "`results/leaderboard/episodes.{csv,json}`.",
         "",

@@ -43,7 +43,7 @@ def test_an_interrupted_run_resumes_with_what_is_left(tmp_path, monkeypatch):
     assert "| rank | policy |" in text and "`lqr_integral`" in text
     data = json.loads((tmp_path / "out" / "episodes.json").read_text())
     assert {d["policy"] for d in data} == {"lqr_integral", "observer_nominal"}
-    assert list((tmp_path / "out").glob("tracking_*.png")) and tmp_path / "LEADERBOARD.md" in result.outputs
+    assert list((tmp_path / "out").glob("tracking_*.pdf")) and tmp_path / "LEADERBOARD.md" in result.outputs
 
 
 def test_a_changed_policy_reflies_alone_and_fresh_reflies_only_the_selection(tmp_path, monkeypatch):
@@ -65,7 +65,8 @@ def test_a_changed_policy_reflies_alone_and_fresh_reflies_only_the_selection(tmp
 def test_a_rerun_leaves_every_committed_file_byte_for_byte(tmp_path):
     kwargs = _kwargs(tmp_path, policies=["lqr_integral"])
     first = leaderboard.run(**kwargs)
-    committed = {p: p.read_bytes() for p in first.outputs if p.suffix in (".md", ".json", ".csv")}
+    committed = {p: p.read_bytes() for p in first.outputs if p.suffix in (".md", ".json", ".csv", ".pdf")}
+    assert any(p.suffix == ".pdf" for p in committed)
     again = leaderboard.run(**{**kwargs, "state_dir": tmp_path / "state2"})  # flown again from scratch
     assert again.flown == 2 and all(p.read_bytes() == data for p, data in committed.items())
 

@@ -32,14 +32,14 @@ def test_every_policy_gets_its_own_style_for_twenty_five_policies():
     assert len({(s["color"], s["ls"]) for s in chosen.values()}) == 25
 
 
-def test_plots_show_measured_beside_true_fault_onset_departures_per_track_at_print_resolution(tmp_path, monkeypatch):
+def test_plots_show_measured_beside_true_fault_onset_departures_per_track_as_vector_graphics(tmp_path, monkeypatch):
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
 
     from hv_envs.rendering import FAULT_ONSET_COLOR
-    from train.leaderboard.plots import DPI, write_plots
+    from train.leaderboard.plots import FORMAT, write_plots
 
     saved = {}
     original = Figure.savefig
@@ -55,9 +55,9 @@ def test_plots_show_measured_beside_true_fault_onset_departures_per_track_at_pri
         "observer": PolicySpec("observer", "", {"observation": "outputs"}),
     }
     written = write_plots(records, Suite("test", (0,), {"crm_rigid": tiers}), specs, tmp_path)
-    assert {p.name for p in written} == {f"tracking_crm_rigid_{s}.png" for s in tiers} | {"severity_crm_rigid.png"}
-    tracking, kw = saved["tracking_crm_rigid_sensor_bias_h_medium.png"]
-    assert kw["dpi"] == DPI >= 200
+    assert {p.name for p in written} == {f"tracking_crm_rigid_{s}.pdf" for s in tiers} | {"severity_crm_rigid.pdf"}
+    tracking, kw = saved["tracking_crm_rigid_sensor_bias_h_medium.pdf"]
+    assert FORMAT == "pdf" and (tmp_path / "tracking_crm_rigid_sensor_bias_h_medium.pdf").read_bytes()[:4] == b"%PDF"
     titles = [ax.get_title() for ax in tracking.axes if ax.get_title()]
     assert titles == ["track outputs", "track full"]  # one panel per track
     legends = [ax.get_legend() for ax in tracking.axes if ax.get_legend()]
@@ -67,7 +67,7 @@ def test_plots_show_measured_beside_true_fault_onset_departures_per_track_at_pri
     assert "observer" not in full_texts  # each track's panel shows its own policies
     onset_colors = {line.get_color() for ax in tracking.axes for line in ax.get_lines() if line.get_linestyle() == ":"}
     assert FAULT_ONSET_COLOR in onset_colors
-    severity, _ = saved["severity_crm_rigid.png"]
+    severity, _ = saved["severity_crm_rigid.pdf"]
     for fig in (tracking, severity):
         assert all(ax.get_ylabel() for ax in fig.axes), "every axis has a y label"
     assert all(ax.get_xlabel() == "fault severity tier" for ax in severity.axes)
