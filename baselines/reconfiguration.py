@@ -291,7 +291,7 @@ class ReconfigurableServo(LQRServoPolicy):
         # the columns of the feedback that a design's reserve is kept for: every state but the outputs
         self._inner = np.ones(n + self._m)
         self._inner[list(base.vehicle.output_states)] = 0.0
-        self._keys: dict[tuple[float, ...], int] = {}
+        self._keys: dict[tuple[Any, ...], int] = {}
         self.designs: list[ServoDesign] = []
         self._stack: dict[str, np.ndarray] = {}
         self.design_index(ActuatorModel.nominal(self._m))  # index 0: every row starts healthy
@@ -300,17 +300,24 @@ class ReconfigurableServo(LQRServoPolicy):
         """The index of ``model``'s design (computed on the grid if new)."""
         key = model.key()
         if key not in self._keys:
-            self._keys[key] = len(self.designs)
-            self.designs.append(self._design(model.snapped()))
-            fields = ("kz", "ki", "pi", "gamma", "z_offset", "v_offset", "used", "rated", "integrated", "reserve")
-            self._stack = {f: np.stack([getattr(d, f) for d in self.designs]) for f in fields}
-            limit = np.array([d.model.limit for d in self.designs])
-            limit = np.where(limit < 1.0, limit * MARGIN, limit)
-            self._stack["upper"] = np.minimum(limit, self._range[1])
-            self._stack["lower"] = np.maximum(-limit, self._range[0])
-            self._stack["rate"] = np.array([d.model.rate for d in self.designs]) * MARGIN * self._dt
-            self._stack["theta0"] = np.array([d.model.offset for d in self.designs])
-            self._stack["theta1"] = np.array([d.model.effectiveness for d in self.designs])
+            self.add_design(key, self._design(model.snapped()))
+        return self._keys[key]
+
+    def add_design(self, key: tuple[Any, ...], design: ServoDesign) -> int:
+        """Keep ``design`` under ``key`` (a model's :meth:`ActuatorModel.key`, or a subclass's own); its index."""
+        if key in self._keys:
+            raise ValueError(f"key={key!r} already has design {self._keys[key]}")
+        self._keys[key] = len(self.designs)
+        self.designs.append(design)
+        fields = ("kz", "ki", "pi", "gamma", "z_offset", "v_offset", "used", "rated", "integrated", "reserve")
+        self._stack = {f: np.stack([getattr(d, f) for d in self.designs]) for f in fields}
+        limit = np.array([d.model.limit for d in self.designs])
+        limit = np.where(limit < 1.0, limit * MARGIN, limit)
+        self._stack["upper"] = np.minimum(limit, self._range[1])
+        self._stack["lower"] = np.maximum(-limit, self._range[0])
+        self._stack["rate"] = np.array([d.model.rate for d in self.designs]) * MARGIN * self._dt
+        self._stack["theta0"] = np.array([d.model.offset for d in self.designs])
+        self._stack["theta1"] = np.array([d.model.effectiveness for d in self.designs])
         return self._keys[key]
 
     def _design(self, model: ActuatorModel) -> ServoDesign:

@@ -1,11 +1,12 @@
-"""active_actuator_ftc on the validation scenarios its constants were chosen on (never on the leaderboard).
+"""An active FTC on the validation scenarios its constants were chosen on (never on the leaderboard).
 
-    python benchmarks/ftc_validation.py [--seeds 1000 ... 1009]
+    python benchmarks/ftc_validation.py [--policy active_actuator_ftc | active_ftc] [--seeds 1000 ... 1009]
 
-Per vehicle and validation scenario (``validation_nominal`` and every ``validation_actuator_*``):
+Per vehicle and validation scenario (every scenario of family ``validation``; the sensor ones on
+the sensor ids, the others on the actuator ids):
 the mean score, departures, detections after the onset, false alarms (an alarm before the onset
 or without a fault), the median and largest detection delay and the episodes whose reported
-input is the faulty one.
+input or channel is the faulty one.
 """
 
 import argparse
@@ -16,7 +17,7 @@ from hv_envs.faults import SCENARIOS
 from train.eval.runner import Episode, fly, single_env
 from train.leaderboard.registry import BUILTIN
 
-ENV_IDS = ("HypersonicActuatorFault-v0", "FlexibleHypersonicActuatorFault-v0")
+VEHICLES = ("", "Flexible")
 
 
 def _row(env_id: str, name: str, results: list[dict]) -> str:
@@ -32,17 +33,23 @@ def _row(env_id: str, name: str, results: list[dict]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--policy", choices=("active_actuator_ftc", "active_ftc"), default="active_actuator_ftc")
     parser.add_argument("--seeds", type=int, nargs="+", default=list(range(1000, 1010)))
     args = parser.parse_args()
-    spec = BUILTIN["active_actuator_ftc"]
-    names = ["validation_nominal"] + [n for n in SCENARIOS if n.startswith("validation_actuator")]
+    spec = BUILTIN[args.policy]
+    names = [n for n, s in SCENARIOS.items() if s.family == "validation"]
     print("| env id | scenario | score | departures | detected | false alarms | median delay s | max delay s "
-          "| input right |")  # fmt: skip
+          "| channel right |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|---|")
-    for env_id in ENV_IDS:
-        policy = spec.factory(single_env(env_id, spec.env_kwargs))
+    scores = []
+    for vehicle in VEHICLES:
         for name in names:
-            print(_row(env_id, name, fly(policy, env_id, spec.env_kwargs, [Episode(name, s) for s in args.seeds])))
+            env_id = f"{vehicle}Hypersonic{'Sensor' if 'sensor' in name else 'Actuator'}Fault-v0"
+            policy = spec.factory(single_env(env_id, spec.env_kwargs))
+            results = fly(policy, env_id, spec.env_kwargs, [Episode(name, s) for s in args.seeds])
+            scores.append(np.mean([r["score"] for r in results]))
+            print(_row(env_id, name, results))
+    print(f"\nmean of the scenario means: {np.mean(scores):.4f}")
 
 
 if __name__ == "__main__":

@@ -425,8 +425,8 @@ def _held_out() -> list[Scenario]:
 def _validation() -> list[Scenario]:
     """Scenarios for choosing checkpoints and gains, never flown by the leaderboard.
 
-    Same kinds as two held-out bases but other sizes and onsets, so that a choice made on them
-    is not a choice made on the test set.
+    Same kinds as held-out bases (or a design scenario's) but other sizes and onsets, so that a
+    choice made on them is not a choice made on the test set.
     """
     return [
         Scenario(
@@ -446,12 +446,21 @@ def _validation() -> list[Scenario]:
             duration_s=200.0,
         ),
         Scenario(
+            "validation_sensor_gain_calm",
+            "Validation: validation_sensor_gain without the omega(t) disturbance",
+            "validation",
+            faults=(_sensor("h", "gain", bounds=(0.42, 0.58)), _sensor("V", "gain", bounds=(0.42, 0.58))),
+            command=VALIDATION_SWITCH_COMMAND,
+            duration_s=200.0,
+        ),
+        Scenario(
             "validation_sensor_bias_h",
             "Validation: altitude sensor bias drawn in [200, 300] ft from an onset drawn in 40-60 s",
             "validation",
             faults=(_sensor("h", "bias", bounds=(200.0, 300.0), onset_range_s=(40.0, 60.0)),),
             command=HELD_OUT_COMMAND,
         ),
+        *_sensor_validation(),
         Scenario(
             "validation_sensor_gain_all",
             "Validation: every measured channel's gain drawn in [0.5, 0.95] (seed 001's sensor fault, inside "
@@ -469,6 +478,29 @@ def _validation() -> list[Scenario]:
         ),
         *_actuator_validation(),
     ]
+
+
+def _sensor_validation() -> list[Scenario]:
+    """One sensor fault each, at sizes between the held-out tiers' and other onsets."""
+    specs = [
+        (
+            "validation_sensor_drift_alpha",
+            "Validation: angle-of-attack sensor drift (full observation) drawn in [0.05, 0.065] deg/s from an onset "
+            "drawn in 40-60 s",
+            (_sensor("alpha", "drift", bounds=_deg(0.05, 0.065), onset_range_s=(40.0, 60.0)),),
+        ),
+        (
+            "validation_sensor_noise_h",
+            "Validation: altitude sensor white noise, standard deviation drawn in [75, 85] ft",
+            (_sensor("h", "noise", bounds=(75.0, 85.0)),),
+        ),
+        (
+            "validation_sensor_noise_V",
+            "Validation: airspeed sensor white noise, standard deviation drawn in [24, 28] ft/s",
+            (_sensor("V", "noise", bounds=(24.0, 28.0)),),
+        ),
+    ]
+    return [Scenario(name, text, "validation", faults=faults, command=HELD_OUT_COMMAND) for name, text, faults in specs]
 
 
 def _actuator_validation() -> list[Scenario]:

@@ -233,6 +233,10 @@ SPEED_STEPS = 300_000
 SAC_CHECKS = {
     "utd1": {"gradient_steps": 8},
     "layernorm": {"policy_kwargs": "dict(net_arch=[128, 128], layer_norm=True)"},
+    # exploration as small as the first generation's gSDE (log_std_init -3), which flew at 1 M where this
+    # recipe's curve (temperature from 1, entropy target -2) still departed at 700 k: the temperature from
+    # 0.01 and an entropy target of -4 (a pre-squash std near 0.03 per input)
+    "lowent": {"ent_coef": "auto_0.01", "target_entropy": -4.0},
 }
 
 
@@ -298,10 +302,12 @@ def _deep_jobs() -> list[Job]:
     ]
     speed = checks + long_checks[:1] + speed  # the learning-rate check first; the buffer's after seed 0's round
     first = jobs.index(deep_job("sac", SPEED_ENV, 0)) + 1
-    # the first generation's exploration (gSDE, which sbx does not have), by SB3, after seed 0's round
+    # the first generation's exploration (gSDE, which sbx does not have), by SB3, after seed 0's round; as long
+    # as that generation's 1 M run, the one SAC run that flew the test (the small-temperature check above did
+    # not fly at 300 k)
     gsde = {"use_sde": True, "policy_kwargs": "dict(log_std_init=-3.0, net_arch=[128, 128])"}
     name = f"ablation_v2_sac_torch_gsde_{SHORT[SPEED_ENV]}_s0"
-    explore = [Job(name, "sac", SPEED_ENV, 0, SPEED_STEPS, hyperparams=gsde)]
+    explore = [Job(name, "sac", SPEED_ENV, 0, DEEP_STEPS["sac"], hyperparams=gsde)]
     # the SB3 side to the sbx seed's 1 M (the same run directory: it resumes, replay buffer and all),
     # for the validation score at equal steps where SAC begins to fly
     explore.append(Job(f"ablation_v2_sac_torch_{SHORT[SPEED_ENV]}_s0", "sac", SPEED_ENV, 0, DEEP_STEPS["sac"]))

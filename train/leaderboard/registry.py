@@ -194,6 +194,12 @@ def _active_actuator(env: Any) -> Any:
     return ActuatorFTC(env)
 
 
+def _active_ftc(env: Any) -> Any:
+    from baselines.active_ftc import ActiveFTC
+
+    return ActiveFTC(env)
+
+
 def _oracle(env: Any) -> Any:
     from baselines.oracle import FaultOracle
 
@@ -318,6 +324,13 @@ BUILTIN: dict[str, PolicySpec] = {
             "a bank of fault models (stuck, jammed, rate, range, gain, bias) isolating input, kind and size, and "
             "lqr_servo re-designed for the identified fault (Phi flies a stuck elevator); reports its diagnosis",
             FULL_SERVO, _active_actuator, ("baselines.active_actuator", "baselines.reconfiguration"),
+        ),
+        _builtin(
+            "active_ftc",
+            "Active FTC for sensor and actuator faults: active_actuator_ftc, with its integrators on dead-reckoned h "
+            "and V on a channel whose innovation a sensor gain or bias explains, and robust_servo's gains once the "
+            "kinematics flag the sensors; reports its diagnosis",
+            FULL_SERVO, _active_ftc, "baselines.active_ftc",
         ),
         _builtin(
             "oracle_servo",
