@@ -106,9 +106,26 @@ FORGETTING = 0.995
 KINEMATICS = (0.004, 0.01)
 #: Kinds of the bank, as codes in the state.
 KINDS = ("", "stuck", "stuck_offset", "rate_limit", "limit", "gain", "bias")
+#: Codes of the held kinds and of the affine kinds (a gain or a bias).
+HELD, AFFINE = (KINDS.index("stuck"), KINDS.index("stuck_offset")), (KINDS.index("gain"), KINDS.index("bias"))
 #: The share of an identified rate the re-designed law commands (a rate estimated a little high would make the
 #: limiter lag the law's own position).
 RATE_SHARE = 0.8
+
+
+def _either(codes: np.ndarray, pair: tuple[int, int]) -> np.ndarray:
+    """Where ``codes`` is one of the two kind codes of ``pair`` (``np.isin`` for two, without its overhead)."""
+    return (codes == pair[0]) | (codes == pair[1])
+
+
+def _push(window: np.ndarray, rows: np.ndarray, value: np.ndarray) -> None:
+    """Shift the windows ``(N, WINDOW, m)`` of ``rows`` by one sample and put ``value`` ``(K, m)`` last, in place."""
+    if rows.size == window.shape[0]:  # every row (sorted and unique): shift without gathering
+        window[:, :-1] = window[:, 1:]
+        window[:, -1] = value
+    else:
+        window[rows] = np.roll(window[rows], -1, axis=1)
+        window[rows, -1] = value
 
 
 def _change_point(before: np.ndarray, after: np.ndarray) -> tuple[float, float, int]:
@@ -367,7 +384,7 @@ class ActuatorFTC(ReconfigurableServo):
         kind = state["kind"][rows]
         theta = state["theta"][rows]
         affine = theta[..., 0] + theta[..., 1] * last
-        held = np.isin(kind, (KINDS.index("stuck"), KINDS.index("stuck_offset")))
+        held = _either(kind, HELD)
         bound = np.where(kind == KINDS.index("limit"), state["size"][rows], np.inf)
         return np.where(held, theta[..., 0], np.clip(affine, -bound, bound))
 
@@ -375,8 +392,7 @@ class ActuatorFTC(ReconfigurableServo):
         """One sample of every started row: windows, CUSUM, the gain's RLS, and the alarms' identification."""
         predicted = self._predicted(state, rows, last)
         for key, value in (("window_a", last), ("window_d", applied), ("window_p", predicted)):
-            state[key][rows] = np.roll(state[key][rows], -1, axis=1)
-            state[key][rows, -1] = value
+            _push(state[key], rows, value)
         state["fresh"][rows] += 1
         residual = np.abs(applied - predicted)
         cusum = np.maximum(0.0, state["cusum"][rows] + residual - self._drift)
@@ -385,7 +401,7 @@ class ActuatorFTC(ReconfigurableServo):
         self._refine_gains(state, rows, last, applied)
         watched = np.asarray(RECONFIGURED) | ~state["reported"][rows]  # a diagnosed Phi fault is not identified again
         watched &= state["sensors_ok"][rows, None]
-        mild = np.isin(state["kind"][rows], (KINDS.index("gain"), KINDS.index("bias")))
+        mild = _either(state["kind"][rows], AFFINE)
         watched &= ~mild | (state["fresh"][rows] >= REFRESH)
         alarms = np.argwhere((cusum > self._threshold) & (state["since"][rows] >= np.asarray(MIN_SAMPLES)) & watched)
         for i, j in alarms:
@@ -393,7 +409,7 @@ class ActuatorFTC(ReconfigurableServo):
 
     def _refine_gains(self, state: dict[str, np.ndarray], rows: np.ndarray, last: np.ndarray, applied: np.ndarray):
         """RLS with forgetting on ``applied = theta0 + theta1 a`` for the inputs believed to have a gain or a bias."""
-        affine = np.isin(state["kind"][rows], (KINDS.index("gain"), KINDS.index("bias")))
+        affine = _either(state["kind"][rows], AFFINE)
         if not affine.any():
             return
         i, j = np.nonzero(affine)
@@ -418,7 +434,7 @@ class ActuatorFTC(ReconfigurableServo):
         kind, size, offset = identify(*window, self._dt, self._noise[j], trim, RECONFIGURED[j], latched)
         state["cusum"][row, j], state["since"][row, j] = 0.0, 0
         others = np.delete(state["kind"][row], j)
-        if not kind or (kind.startswith("stuck") and np.isin(others, (1, 2)).any()):  # one input at a time is lost
+        if not kind or (kind.startswith("stuck") and _either(others, HELD).any()):  # one input at a time is lost
             return
         state["kind"][row, j], state["size"][row, j] = KINDS.index(kind), size
         state["theta"][row, j] = (offset, 0.0 if kind.startswith("stuck") else (size if kind == "gain" else 1.0))
@@ -453,18 +469,18 @@ class ActuatorFTC(ReconfigurableServo):
             return out
         reported = state["reported"]
         rows = np.flatnonzero(reported.any(axis=1))
-        for row in rows:
-            j = int(np.flatnonzero(reported[row])[-1])
-            kind = KINDS[state["kind"][row, j]]
-            out["detected"][row], out["target"][row] = True, "actuator"
-            out["channel"][row], out["kind"][row] = self.inputs[j], kind
-            out["size"][row] = self._env_units(kind, float(state["size"][row, j]), j)
+        if not rows.size:
+            return out
+        j = reported.shape[1] - 1 - np.argmax(reported[rows, ::-1], axis=1)  # the last input reported
+        codes, size = state["kind"][rows, j], state["size"][rows, j]
+        out["detected"][rows], out["target"][rows] = True, "actuator"
+        out["channel"][rows] = np.asarray(self.inputs, dtype=object)[j]
+        out["kind"][rows] = np.asarray(KINDS, dtype=object)[codes]
+        out["size"][rows] = self._env_units(codes, size, j)
         return out
 
-    def _env_units(self, kind: str, size: float, j: int) -> float:
-        """A size in normalized units as the env reports the fault's value."""
-        if kind.startswith("stuck"):
-            return float(self._u_trim[j] + self._half[j] * size)
-        if kind in ("rate_limit", "bias"):
-            return float(self._half[j] * size)
-        return size
+    def _env_units(self, codes: np.ndarray, size: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """Sizes in normalized units of inputs ``j`` with kind ``codes`` as the env reports the faults' values."""
+        scaled = _either(codes, (KINDS.index("rate_limit"), KINDS.index("bias")))
+        return np.where(_either(codes, HELD), self._u_trim[j] + self._half[j] * size,
+                        np.where(scaled, self._half[j] * size, size))  # fmt: skip

@@ -125,6 +125,8 @@ class ActiveFTC(ActuatorFTC):
             "alarmed": np.zeros((n, 2), dtype=bool),
             "fit": np.zeros((n, 2, 5)),  # explained()'s sums per channel since its alarm
             "corrected": np.zeros((n, 2), dtype=bool),
+            "fit_gain": np.zeros((n, 2), dtype=bool),  # the better fit is the gain's (explained())
+            "fit_size": np.zeros((n, 2)),
         }
 
     def _reconfigure(
@@ -151,7 +153,7 @@ class ActiveFTC(ActuatorFTC):
         change = state["predicted"]
         samples = np.stack([np.ones_like(innovation), innovation, innovation**2, change * innovation, change**2], -1)
         state["fit"] += samples * state["alarmed"][..., None]
-        ok, _, _ = explained(state["fit"], self._threshold_h_v)
+        ok, state["fit_gain"], state["fit_size"] = explained(state["fit"], self._threshold_h_v)
         state["corrected"] = state["alarmed"] & ok
         return state["corrected"]
 
@@ -161,7 +163,7 @@ class ActiveFTC(ActuatorFTC):
         state = self.state
         if state is None or not len(out["detected"]):
             return out
-        _, gain, size = explained(state["fit"], self._threshold_h_v)
+        gain, size = state["fit_gain"], state["fit_size"]
         scale = 1.0 / self.tx_inv[np.asarray(self._kinematics.outputs)]  # ft, ft/s per scaled unit
         for row in np.flatnonzero(~out["detected"] & (state["corrected"].any(axis=1) | ~state["sensors_ok"])):
             out["detected"][row], out["target"][row] = True, "sensor"
