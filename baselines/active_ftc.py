@@ -20,7 +20,9 @@ Three parts, each a policy of its own elsewhere, here in one loop:
   else the innovation shows is not that channel's fault, and the measured output is flown as
   the actuator FTC flies it: a drifting angle of attack reads in the kinematics as a climb that
   grows as ``t^2`` (``dead_reckoning_servo`` departs on it), sensor noise as a scatter, an
-  unmodelled airspeed disturbance as a wandering airspeed redundancy.
+  unmodelled airspeed disturbance as a wandering airspeed redundancy. An altitude correction
+  also stops the actuator identification, as the kinematic check does (below): an h, V gain is
+  otherwise read as an elevator failure.
 * **Gains on every channel** (seed 001's sensor fault, ``alpha``, ``theta``, ``q`` too): once the
   kinematic check of the actuator FTC flags the sensors (``theta' = q``, ``h' = V sin(theta -
   alpha)``), the row's healthy design takes ``robust_servo``'s gains (optimized over measured-state
@@ -165,11 +167,12 @@ class ActiveFTC(ActuatorFTC):
             return out
         gain, size = state["fit_gain"], state["fit_size"]
         scale = 1.0 / self.tx_inv[np.asarray(self._kinematics.outputs)]  # ft, ft/s per scaled unit
-        for row in np.flatnonzero(~out["detected"] & (state["corrected"].any(axis=1) | ~state["sensors_ok"])):
-            out["detected"][row], out["target"][row] = True, "sensor"
-            channels = np.flatnonzero(state["corrected"][row])
-            if channels.size:
-                c = int(channels[0])
-                out["channel"][row], out["kind"][row] = ("h", "V")[c], "gain" if gain[row, c] else "bias"
-                out["size"][row] = size[row, c] if gain[row, c] else size[row, c] * scale[c]
+        rows = np.flatnonzero(~out["detected"] & (state["corrected"].any(axis=1) | ~state["sensors_ok"]))
+        out["detected"][rows], out["target"][rows] = True, "sensor"
+        known = rows[state["corrected"][rows].any(axis=1)]
+        c = np.argmax(state["corrected"][known], axis=1)  # the first corrected channel
+        is_gain = gain[known, c]
+        out["channel"][known] = np.array(["h", "V"], dtype=object)[c]
+        out["kind"][known] = np.where(is_gain, "gain", "bias").astype(object)
+        out["size"][known] = np.where(is_gain, size[known, c], size[known, c] * scale[c])
         return out

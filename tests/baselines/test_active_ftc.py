@@ -75,3 +75,10 @@ def test_sensor_faults_the_correction_is_not_for_fly_at_least_as_the_actuator_ft
 def test_it_detects_isolates_and_flies_elevator_failures(scenario):
     for r in fly_validation(ActiveFTC, "FlexibleHypersonicActuatorFault-v0", scenario):
         assert not r["departed"] and r["diag_detected"] and r["diag_channel"] == "delta_e"
+
+
+def test_an_episode_scores_the_same_bits_alone_or_in_a_batch():
+    env_id, scenario = "HypersonicSensorFault-v0", "validation_sensor_gain_all"
+    batch = fly_validation(ActiveFTC, env_id, scenario, seeds=(1000, 1001, 1002))
+    alone = fly_validation(ActiveFTC, env_id, scenario, seeds=(1001,))
+    assert batch[1]["score"] == alone[0]["score"] and batch[1]["diag_delay_s"] == alone[0]["diag_delay_s"]

@@ -304,10 +304,10 @@ def _deep_jobs() -> list[Job]:
     first = jobs.index(deep_job("sac", SPEED_ENV, 0)) + 1
     # the first generation's exploration (gSDE, which sbx does not have), by SB3, after seed 0's round; as long
     # as that generation's 1 M run, the one SAC run that flew the test (the small-temperature check above did
-    # not fly at 300 k)
+    # not fly at 300 k); seeds 1 and 2 after seed 0 flew its validation at 1 M
     gsde = {"use_sde": True, "policy_kwargs": "dict(log_std_init=-3.0, net_arch=[128, 128])"}
-    name = f"ablation_v2_sac_torch_gsde_{SHORT[SPEED_ENV]}_s0"
-    explore = [Job(name, "sac", SPEED_ENV, 0, DEEP_STEPS["sac"], hyperparams=gsde)]
+    name = f"ablation_v2_sac_torch_gsde_{SHORT[SPEED_ENV]}"
+    explore = [Job(f"{name}_s{seed}", "sac", SPEED_ENV, seed, DEEP_STEPS["sac"], hyperparams=gsde) for seed in SEEDS]
     # the SB3 side to the sbx seed's 1 M (the same run directory: it resumes, replay buffer and all),
     # for the validation score at equal steps where SAC begins to fly
     explore.append(Job(f"ablation_v2_sac_torch_{SHORT[SPEED_ENV]}_s0", "sac", SPEED_ENV, 0, DEEP_STEPS["sac"]))
