@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 
 from baselines.active_actuator import ActuatorFTC
-from baselines.dead_reckoning import INNOVATION_THRESHOLD, DeadReckoner, require_h_v
+from baselines.dead_reckoning import INNOVATION_THRESHOLD, DeadReckoner, bias_gain_residuals, require_h_v
 from baselines.servo import cached_robust_servo_gains
 
 __all__ = ["EXPLAINED_RMS", "GAIN_RANGE", "ActiveFTC", "explained"]
@@ -87,10 +87,8 @@ def explained(sums: np.ndarray, threshold: np.ndarray) -> tuple[np.ndarray, np.n
     """
     n, s_nu, s_nu2, s_pnu, s_p2 = np.moveaxis(sums, -1, 0)
     count = np.maximum(n, 1.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        factor = 1.0 + np.where(s_p2 > 0, s_pnu / s_p2, 0.0)
-        bias_sse = s_nu2 - s_nu**2 / count
-        gain_sse = np.where(s_p2 > 0, s_nu2 - s_pnu * (factor - 1.0), np.inf)
+    bias_sse, gain_sse, change = bias_gain_residuals(count, s_nu, s_nu2, s_pnu, s_p2)
+    factor = 1.0 + np.nan_to_num(change)
     gain_sse = np.where((factor >= GAIN_RANGE[0]) & (factor <= GAIN_RANGE[1]), gain_sse, np.inf)
     gain = gain_sse < bias_sse
     rms = np.sqrt(np.maximum(np.minimum(bias_sse, gain_sse), 0.0) / count)
@@ -131,19 +129,18 @@ class ActiveFTC(ActuatorFTC):
             "fit_size": np.zeros((n, 2)),
         }
 
+    def _act(self, observation: np.ndarray, state: dict[str, np.ndarray]) -> np.ndarray:
+        command = super()._act(observation, state)
+        # the period's predicted rates, with the input the actuator belief expects the command to apply
+        applied = self._predicted(state, np.arange(len(command)), command)
+        DeadReckoner.over(self._kinematics, self._dt, state).advance(state["x_prev"], applied)
+        return command
+
     def _reconfigure(
         self, observation: np.ndarray, x: np.ndarray, error: np.ndarray, state: dict[str, np.ndarray]
     ) -> tuple[np.ndarray, np.ndarray]:
-        previous = state["x_prev"]
-        reckoner = DeadReckoner(self._kinematics, self._dt)
-        reckoner.first, reckoner.predicted = state["first"], state["predicted"]
-        rows = np.flatnonzero(np.isfinite(previous[:, 0]))
-        if rows.size:  # the last period's predicted rates, with the input the belief expected it to apply
-            applied = self._predicted(state, rows, np.clip(state["command"][rows], -1.0, 1.0))
-            reckoner.predicted[rows] += self._dt * self._kinematics.rates(previous[rows], applied)
         x, error = super()._reconfigure(observation, x, error, state)
-        innovation = reckoner.innovation(x)
-        state["first"], state["predicted"] = reckoner.first, reckoner.predicted
+        innovation = DeadReckoner.over(self._kinematics, self._dt, state).innovation(x)
         corrected = self._correct(state, innovation)
         state["sensors_ok"] &= ~corrected[:, 0]
         state["design"][~state["sensors_ok"] & (state["design"] == 0)] = self._robust

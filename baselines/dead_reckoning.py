@@ -46,7 +46,14 @@ from baselines.linear import ScaledPlant
 from baselines.lqr import LQRIntegralPolicy
 from baselines.policy import no_diagnosis, rows_matvec
 
-__all__ = ["INNOVATION_THRESHOLD", "AnalyticRedundancy", "DeadReckoner", "DeadReckoningLQR", "require_h_v"]
+__all__ = [
+    "INNOVATION_THRESHOLD",
+    "AnalyticRedundancy",
+    "DeadReckoner",
+    "DeadReckoningLQR",
+    "bias_gain_residuals",
+    "require_h_v",
+]
 
 #: The innovation ``[h, V]`` (scaled units: 1000 ft, 100 ft/s) beyond which :class:`DeadReckoningLQR` reports a
 #: sensor fault: twice the largest of the validation episodes without a sensor fault (``validation_nominal``, seeds
@@ -119,6 +126,13 @@ class DeadReckoner:
         self.first = np.zeros((0, 2))
         self.predicted = np.zeros((0, 2))
 
+    @classmethod
+    def over(cls, redundancy: AnalyticRedundancy, dt: float, state: dict[str, np.ndarray]) -> DeadReckoner:
+        """A dead reckoner on a policy state's ``"first"`` and ``"predicted"`` arrays ``(N, 2)``, updated in place."""
+        reckoner = cls(redundancy, dt)
+        reckoner.first, reckoner.predicted = state["first"], state["predicted"]
+        return reckoner
+
     def reset(self, n: int, rows: np.ndarray | None = None) -> None:
         """Restart the dead reckoning of ``rows`` (all rows if ``None``) of a batch of ``n``."""
         if self.first.shape[0] != n or rows is None:
@@ -141,7 +155,7 @@ class DeadReckoner:
         unset = np.isnan(self.first[:, 0])  # a row not yet observed is anchored before it moves
         if unset.any():
             self.first[unset] = x[unset][:, self.redundancy.outputs]
-        self.predicted = self.predicted + self.dt * self.redundancy.rates(x, u)
+        self.predicted += self.dt * self.redundancy.rates(x, u)
 
 
 class DeadReckoningLQR(LQRIntegralPolicy):
@@ -171,12 +185,11 @@ class DeadReckoningLQR(LQRIntegralPolicy):
 
     def _act(self, observation: np.ndarray, state: dict[str, np.ndarray]) -> np.ndarray:
         x = self.scaled_state(observation)
-        reckoner = self._reckoner(state)
+        reckoner = DeadReckoner.over(self.redundancy, self._dt, state)
         innovation = reckoner.innovation(x)
         self._watch(state, innovation, state["predicted"])
         u = np.clip(-rows_matvec(self.kx, x) - rows_matvec(self.ki, state["integral"]), -1.0, 1.0)
         reckoner.advance(x, u)
-        state["first"], state["predicted"] = reckoner.first, reckoner.predicted
         state["integral"] = state["integral"] + self._dt * (self.scaled_error(observation) - innovation)
         return u
 
@@ -209,11 +222,19 @@ class DeadReckoningLQR(LQRIntegralPolicy):
         out["size"][rows] = np.where(kind == "gain", size, size * scale)
         return out
 
-    def _reckoner(self, state: dict[str, np.ndarray]) -> DeadReckoner:
-        """A dead reckoner over the rows' own anchors and predictions (the state restarts rows, not the reckoner)."""
-        reckoner = DeadReckoner(self.redundancy, self._dt)
-        reckoner.first, reckoner.predicted = state["first"], state["predicted"]
-        return reckoner
+
+def bias_gain_residuals(
+    n: np.ndarray, s_nu: np.ndarray, s_nu2: np.ndarray, s_pnu: np.ndarray, s_p2: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Least squares of a bias, ``nu = b``, and of a gain, ``nu = (f - 1) p``, from the sums of the samples.
+
+    The arguments are ``n`` (> 0), ``sum nu``, ``sum nu^2``, ``sum p nu`` and ``sum p^2``, any
+    shape. Returns the bias fit's and the gain fit's sums of squared residuals and ``f - 1``; a
+    gain without a change (``sum p^2 = 0``) cannot be fitted: its sum is ``inf``.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gain = s_pnu / s_p2
+        return s_nu2 - s_nu**2 / n, np.where(s_p2 > 0, s_nu2 - s_pnu * gain, np.inf), gain
 
 
 def _explain(sums: np.ndarray, threshold: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -227,13 +248,13 @@ def _explain(sums: np.ndarray, threshold: np.ndarray) -> tuple[np.ndarray, np.nd
     n, s_nu, s_nu2, s_pnu, s_p2, s_t, s_t2, s_tnu = sums.T
     penalty = (threshold / 4.0) ** 2 * np.log(np.maximum(n, 2.0))
     det = n * s_t2 - s_t**2
+    bias_sse, gain_sse, gain = bias_gain_residuals(n, s_nu, s_nu2, s_pnu, s_p2)
     with np.errstate(divide="ignore", invalid="ignore"):
-        gain = s_pnu / s_p2
         slope = (n * s_tnu - s_t * s_nu) / det
         intercept = (s_nu - slope * s_t) / n
         cost = np.stack([
-            s_nu2 - s_nu**2 / n + penalty,
-            np.where(s_p2 > 0, s_nu2 - s_pnu * gain + penalty, np.inf),
+            bias_sse + penalty,
+            gain_sse + penalty,
             np.where(det > 0, s_nu2 - intercept * s_nu - slope * s_tnu + 2 * penalty, np.inf),
         ], axis=1)  # fmt: skip
     best = np.argmin(cost, axis=1)  # the order of INNOVATION_KINDS: bias, gain, drift

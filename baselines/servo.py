@@ -413,15 +413,13 @@ class DeadReckoningServoPolicy(LQRServoPolicy):
 
     def _act(self, observation: np.ndarray, state: dict[str, np.ndarray]) -> np.ndarray:
         x = self.scaled_state(observation)
-        reckoner = DeadReckoner(self.redundancy, self._dt)
-        reckoner.first, reckoner.predicted = state["first"], state["predicted"]
+        reckoner = DeadReckoner.over(self.redundancy, self._dt, state)
         innovation = reckoner.innovation(x)
         derivs, state["acceleration"] = self.feedforward.terms(observation, state["acceleration"])
         x_star, u_star = self.feedforward.evaluate(derivs)
         command = u_star - rows_matvec(self.kx, x - x_star) - rows_matvec(self.ki, state["integral"])
         u = np.clip(command, -1.0, 1.0)
         reckoner.advance(x, u)
-        state["first"], state["predicted"] = reckoner.first, reckoner.predicted
         increment = self._dt * (self.scaled_error(observation) - innovation)
         state["integral"] = conditional_integration(state["integral"], increment, command, -self.ki)
         return u
