@@ -52,6 +52,7 @@ from baselines.policy import ClassicalPolicy, ObservationReader, rows_matvec
 
 __all__ = [
     "DISTURBANCE_AMPLITUDES",
+    "FilterBank",
     "MMAE_GRID",
     "MMAE_INITIAL",
     "LQGServoDesign",
@@ -254,6 +255,40 @@ class LQGServoPolicy(ClassicalPolicy):
         return u
 
 
+class FilterBank:
+    """The steady-state Kalman filters of several LQG designs on one plant, run side by side on the same y and u.
+
+    The designs differ in their sensor model and gain (``h``, ``gain``); they share the sampled
+    augmented model (``phi``, ``gamma``), which does not depend on the sensor gain.
+
+    Parameters
+    ----------
+    designs : list of LQGServoDesign
+        From :func:`design_lqg_servo` (or a design derived from one) on the same vehicle.
+    """
+
+    def __init__(self, designs: list[LQGServoDesign]) -> None:
+        if not designs:
+            raise ValueError("designs must hold at least one LQGServoDesign, got none")
+        self.designs = designs
+        self.h = np.array([d.h for d in designs])  # (J, p, ne)
+        self.gain = np.array([d.gain for d in designs])  # (J, ne, p)
+        self.phi, self.gamma = designs[0].phi, designs[0].gamma
+
+    def initial(self, n: int) -> np.ndarray:
+        """Every member's estimate at trim, shape ``(n, J, ne)``."""
+        return np.zeros((n, len(self.designs), self.phi.shape[0]))
+
+    def update(self, prior: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Measurement update of every member: innovations ``(N, J, p)`` and posteriors ``(N, J, ne)``."""
+        innovation = y[:, None, :] - np.einsum("jpk,njk->njp", self.h, prior)
+        return innovation, prior + np.einsum("jkp,njp->njk", self.gain, innovation)
+
+    def predict(self, post: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Time update of every member over one control period with the applied input ``u`` ``(N, m)``."""
+        return np.einsum("kl,njl->njk", self.phi, post) + rows_matvec(self.gamma, u)[:, None, :]
+
+
 class MultipleModelLQGPolicy(ClassicalPolicy):
     """A bank of LQG servos over a grid of sensor gains ``F``, one flown at a time, chosen by innovation likelihood.
 
@@ -307,17 +342,15 @@ class MultipleModelLQGPolicy(ClassicalPolicy):
         self.members = [LQGServoPolicy(env, d, name=f"{name}[{i}]") for i, d in enumerate(designs)]
         self.initial = initial
         self._log_floor, self._log_hysteresis = np.log(floor), np.log(hysteresis)
-        self._h = np.array([d.h for d in designs])  # (J, p, ne)
-        self._gain = np.array([d.gain for d in designs])  # (J, ne, p)
+        self.bank = FilterBank(designs)
         _check_positive("likelihood_noise", likelihood_noise)
         self._s_inv = np.diag((np.diag(designs[0].plant.Ty) / np.asarray(likelihood_noise, dtype=float)) ** 2)
         self._f = np.array([d.f_design for d in designs])  # (J, p)
 
     def _initial_state(self, n: int) -> dict[str, np.ndarray]:
-        j, ne = len(self.designs), self.designs[0].phi.shape[0]
-        p = self._f.shape[1]
+        j, p = self._f.shape
         return {
-            "estimates": np.zeros((n, j, ne)),
+            "estimates": self.bank.initial(n),
             "log_posterior": np.full((n, j), -np.log(j)),
             "flown": np.full(n, self.initial, dtype=int),
             "integral": np.zeros((n, p)),
@@ -327,9 +360,7 @@ class MultipleModelLQGPolicy(ClassicalPolicy):
         ref = self.members[0]
         d0 = self.designs[0]
         y = ref.reader.measured(observation, ref.outputs) * ref._ty_inv
-        prior = state["estimates"]
-        innovation = y[:, None, :] - np.einsum("jpk,njk->njp", self._h, prior)
-        post = prior + np.einsum("jkp,njp->njk", self._gain, innovation)
+        innovation, post = self.bank.update(state["estimates"], y)
         state["log_posterior"] = self._update_posterior(state["log_posterior"], innovation)
         state["flown"] = self._switch(state["flown"], state["log_posterior"])
         rows = np.arange(len(y))
@@ -342,7 +373,7 @@ class MultipleModelLQGPolicy(ClassicalPolicy):
         increment = d0.dt * (y / self._f[flown] - reference)
         state["integral"] = conditional_integration(state["integral"], increment, command, -d0.ki)
         u = np.clip(command, -1.0, 1.0)
-        state["estimates"] = np.einsum("kl,njl->njk", d0.phi, post) + rows_matvec(d0.gamma, u)[:, None, :]
+        state["estimates"] = self.bank.predict(post, u)
         return u
 
     def _update_posterior(self, log_posterior: np.ndarray, innovation: np.ndarray) -> np.ndarray:

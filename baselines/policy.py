@@ -151,9 +151,15 @@ def rows_matvec(matrix: np.ndarray, rows: np.ndarray) -> np.ndarray:
 
     BLAS's matrix product sums a row's products in an order that depends on the batch size, so
     a vehicle's last bits (and through them its trajectory) would depend on which other
-    vehicles share its batch; ``einsum`` sums each row alone. ``(m, n), (N, n) -> (N, m)``.
+    vehicles share its batch; ``einsum`` sums each row alone, provided its operands are
+    C-contiguous (its iteration order follows their strides, and ``np.concatenate`` along
+    axis 1 of a batch returns a column-major array). ``(m, n), (N, n) -> (N, m)``, or one matrix
+    per row: ``(N, m, n), (N, n) -> (N, m)``.
     """
-    return np.einsum("ij,nj->ni", matrix, rows)
+    rows = np.ascontiguousarray(rows)
+    if np.ndim(matrix) == 3:
+        return np.einsum("nij,nj->ni", np.ascontiguousarray(matrix), rows)
+    return np.einsum("ij,nj->ni", np.ascontiguousarray(matrix), rows)
 
 
 class ClassicalPolicy:

@@ -41,8 +41,6 @@ What was chosen on what (validation scenarios, seeds 1000-1002, never the leader
 
 from __future__ import annotations
 
-import hashlib
-import os
 from itertools import product
 from pathlib import Path
 from typing import Any
@@ -51,6 +49,7 @@ import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
 from baselines.dead_reckoning import AnalyticRedundancy, DeadReckoner, require_h_v
+from baselines.design_store import DesignStore, design_key
 from baselines.linear import (
     ReferenceFeedforward,
     ScaledPlant,
@@ -248,78 +247,35 @@ def robust_servo_gains(
     return k[:, :n], k[:, n:]
 
 
-#: Robust gains shipped with the package (what the leaderboard flies), checked against the code and model on load.
-SHIPPED_DIR = Path(__file__).resolve().parent / "servo_designs"
-#: The robust gains this process has used, by shipped name (what :func:`ship_used` writes into the package).
-_USED: dict[str, tuple[str, np.ndarray, np.ndarray]] = {}
-
-
-def _gains_key(plant: ScaledPlant, dt: float) -> str:
-    """Hex key of the robust gains: package version, the source of the code that computes them, the model, dt."""
-    import hv_envs
-    from baselines import linear, lqr
-
-    digest = hashlib.sha256(hv_envs.__version__.encode())
-    for path in (Path(linear.__file__), Path(lqr.__file__), Path(__file__)):
-        digest.update(path.read_bytes())
-    for array in (plant.A, plant.B, plant.C, plant.Tx, plant.Tu):
-        # in float32: the last bits of a linearization differ between CPUs, the model does not
-        digest.update(np.ascontiguousarray(array, dtype=np.float32).tobytes())
-    digest.update(repr(float(dt)).encode())
-    return digest.hexdigest()[:20]
-
-
-def _read_gains(path: Path, key: str) -> tuple[np.ndarray, np.ndarray] | None:
-    """The gains in ``path`` if it holds those of ``key``; None if it is missing, foreign, torn or stale."""
-    if not path.is_file():
-        return None
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            if str(data["key"]) != key:
-                return None
-            return np.array(data["kx"]), np.array(data["ki"])
-    except (OSError, ValueError, KeyError):
-        return None
-
-
-def _write_gains(path: Path, key: str, kx: np.ndarray, ki: np.ndarray) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("wb") as handle:
-        np.savez(handle, key=np.array(key), kx=kx, ki=ki)
-    tmp.replace(path)
+#: The robust gains: shipped in ``baselines/servo_designs/``, cached, or searched (:mod:`baselines.design_store`).
+_STORE = DesignStore("servo", ("kx", "ki"))
 
 
 def cached_robust_servo_gains(env: Any) -> tuple[np.ndarray, np.ndarray]:
     """:func:`robust_servo_gains` for ``env``'s vehicle and control period: shipped, cached on disk, or computed.
 
     The search takes 15 s on the rigid vehicle and 45 s on the flexible one. The gains the
-    leaderboard flies ship in ``baselines/servo_designs/`` (:func:`ship_used`) and are used while
-    their key (:func:`_gains_key`: the code, the model, the control period) matches; otherwise
-    ``servo_<key>.npz`` in ``$HV_FTC_CACHE_DIR`` or ``~/.cache/hv-ftc-bench``; otherwise computed and
-    cached. Arrays only, loaded without pickle.
+    leaderboard flies ship as ``baselines/servo_designs/<vehicle>_robust_servo.npz``, keyed by
+    the code (``linear``, ``lqr``, this module), the model and the control period
+    (:mod:`baselines.design_store`).
     """
+    from baselines import linear, lqr
+
     plant = ScaledPlant.from_env(env)
     dt = float(env.unwrapped.control_dt)
-    key = _gains_key(plant, dt)
-    name = f"{env.unwrapped.vehicle.name}_robust_servo.npz"
-    cache = Path(os.environ.get("HV_FTC_CACHE_DIR", Path.home() / ".cache" / "hv-ftc-bench")) / f"servo_{key}.npz"
-    gains = _read_gains(SHIPPED_DIR / name, key) or _read_gains(cache, key)
-    if gains is None:
-        gains = robust_servo_gains(plant, dt)
-        _write_gains(cache, key, *gains)
-    _USED[name] = (key, *gains)
-    return gains
+    key = design_key((Path(linear.__file__), Path(lqr.__file__), Path(__file__)), plant, dt)
+
+    def search() -> dict[str, np.ndarray]:
+        kx, ki = robust_servo_gains(plant, dt)
+        return {"kx": kx, "ki": ki}
+
+    gains = _STORE.get(f"{env.unwrapped.vehicle.name}_robust_servo.npz", key, search)
+    return gains["kx"], gains["ki"]
 
 
 def ship_used() -> list[Path]:
-    """Write the robust gains this process has used into the package (:data:`SHIPPED_DIR`); return the paths."""
-    paths = []
-    for name, (key, kx, ki) in sorted(_USED.items()):
-        if _read_gains(SHIPPED_DIR / name, key) is None:  # unchanged gains keep their file (a zip carries a date)
-            _write_gains(SHIPPED_DIR / name, key, kx, ki)
-        paths.append(SHIPPED_DIR / name)
-    return paths
+    """Write the robust gains this process has used into the package; return the paths."""
+    return _STORE.ship_used()
 
 
 class LQRServoPolicy(LQRIntegralPolicy):

@@ -308,6 +308,14 @@ def _deep_jobs() -> list[Job]:
     gsde = {"use_sde": True, "policy_kwargs": "dict(log_std_init=-3.0, net_arch=[128, 128])"}
     name = f"ablation_v2_sac_torch_gsde_{SHORT[SPEED_ENV]}"
     explore = [Job(f"{name}_s{seed}", "sac", SPEED_ENV, seed, DEEP_STEPS["sac"], hyperparams=gsde) for seed in SEEDS]
+    # the same recipe on the other three ids (it flew the rigid actuator id's test where the sbx recipe did not),
+    # seed by seed, so that every id gets a first seed early
+    others = [e for e in envs if e != SPEED_ENV]
+    explore += [
+        Job(f"ablation_v2_sac_torch_gsde_{SHORT[env]}_s{seed}", "sac", env, seed, DEEP_STEPS["sac"], hyperparams=gsde)
+        for seed in SEEDS
+        for env in others
+    ]
     # the SB3 side to the sbx seed's 1 M (the same run directory: it resumes, replay buffer and all),
     # for the validation score at equal steps where SAC begins to fly
     explore.append(Job(f"ablation_v2_sac_torch_{SHORT[SPEED_ENV]}_s0", "sac", SPEED_ENV, 0, DEEP_STEPS["sac"]))

@@ -3,8 +3,9 @@
 Builds every built-in policy on each vehicle (synthesizing what is not cached: minutes) and writes
 every fuzzy design they used into ``baselines/fuzzy/designs/`` (keyed by the synthesis code, the
 model and the arguments: :func:`baselines.fuzzy.policy.cached_design` uses a shipped design only
-while its key matches, and says so when it does not), and the robust servo's gains into
-``baselines/servo_designs/`` (:func:`baselines.servo.cached_robust_servo_gains`, keyed alike). Run it
+while its key matches, and says so when it does not), and the robust servo's gains and the robust
+LQG member into ``baselines/servo_designs/`` (:func:`baselines.servo.cached_robust_servo_gains`,
+:func:`baselines.lqg_robust.cached_robust_lqg_design`, keyed alike: :mod:`baselines.design_store`). Run it
 after changing a synthesis or the model, and commit the files.
 """
 
@@ -13,7 +14,7 @@ from __future__ import annotations
 import argparse
 
 import hv_envs
-from baselines import servo
+from baselines import lqg_robust, servo
 from baselines.fuzzy.policy import ship_used
 from train.eval.runner import single_env
 from train.leaderboard.registry import BUILTIN, build_policy
@@ -27,7 +28,7 @@ def main(argv: list[str] | None = None) -> None:
     for spec in BUILTIN.values():
         for vehicle in spec.vehicles:
             build_policy(spec.name, single_env(hv_envs.env_id_for(vehicle, "actuator"), spec.env_kwargs))
-    for path in [*ship_used(), *servo.ship_used()]:
+    for path in [*ship_used(), *servo.ship_used(), *lqg_robust.ship_used()]:
         print(f"wrote {path}")
 
 

@@ -218,6 +218,12 @@ def _lqg_bank(env: Any) -> Any:
     return MultipleModelLQGPolicy(env, [design_lqg_servo(env, f_design=(f, f)) for f in MMAE_GRID], MMAE_INITIAL)
 
 
+def _lqg_ftc(env: Any) -> Any:
+    from baselines.lqg_ftc import build_lqg_ftc
+
+    return build_lqg_ftc(env)
+
+
 def _builtin(name: str, description: str, env_kwargs: dict[str, Any], factory: Callable, code: str | tuple[str, ...],
              vehicles: tuple[str, ...] = BOTH_VEHICLES, track: str | None = None) -> PolicySpec:  # fmt: skip
     modules = (code,) if isinstance(code, str) else code
@@ -375,6 +381,13 @@ BUILTIN: dict[str, PolicySpec] = {
             "Fault-tolerant attempt, not told the fault: a bank of lqg_servo filters at F = 0.5, 0.7, 1 (each "
             "stable for f/F in [0.86, 1.54]); the member flown is picked by innovation likelihood with hysteresis",
             OUTPUTS_SERVO, _lqg_bank, "baselines.lqg",
+        ),
+        _builtin(
+            "lqg_ftc",
+            "Fault-tolerant, not told the fault: a robust LQG servo (stable for every h, V sensor gain in [0.4, 1.05]) "
+            "flies until a least-squares fit of the airspeed sensor's gain to the model's input-output relation "
+            "holds, then the LQG servo of the bank (F = 0.45 ... 1) nearest that gain, latched",
+            OUTPUTS_SERVO, _lqg_ftc, "baselines.lqg_ftc",
         ),
     )
 }  # fmt: skip
@@ -542,12 +555,20 @@ def _sources(module: str, roots: tuple[Path, ...] = PROJECT_ROOTS) -> list[bytes
     return [p.read_bytes() for p in module_sources(module, roots)]
 
 
+def _shipped_designs() -> list[bytes]:
+    """The designs the package ships (fuzzy, robust servo, robust LQG): the built-ins fly them as read."""
+    import baselines
+
+    return [p.read_bytes() for p in sorted(Path(baselines.__file__).resolve().parent.rglob("*.npz"))]
+
+
 def policy_content_hash(name: str) -> str:
     """What the policy IS, as a short hash: its records go stale exactly when this changes.
 
     * built-in: the factory's source (with its design parameters), every project source file its
-      code module imports (``baselines/...``), the spec's env kwargs and the numeric libraries'
-      versions;
+      code module imports (``baselines/...``), the designs the package ships (a design file edited
+      by hand keeps its key inside, so its bytes count here), the spec's env kwargs and the
+      numeric libraries' versions;
     * zoo agent, ``.zip`` or ``.npz``: the bytes of the model file, its observation statistics,
       card and config, for a residual agent the sources of its base law, and the RL libraries'
       versions;
@@ -559,11 +580,12 @@ def policy_content_hash(name: str) -> str:
     versions = json.dumps(library_versions(RL_LIBRARIES), sort_keys=True).encode()
     if spec.factory is not None:
         code = inspect.getsource(spec.factory).encode()
-        return digest(code, kwargs, versions, *(chunk for module in spec.code for chunk in _sources(module)))
+        sources = [chunk for module in spec.code for chunk in _sources(module)]
+        return digest(code, kwargs, versions, *sources, *_shipped_designs())
     if name.startswith("zoo/") or name.endswith((".zip", ".npz")):
         model = _model_file(name)
         extra = [model.with_name(f) for f in ("obs_normalization.json", "card.json", "config.json")]
-        code = _sources("train.agents.residual") if _is_residual(model) else []  # its base law flies too
+        code = [*_sources("train.agents.residual"), *_shipped_designs()] if _is_residual(model) else []  # its base law
         return digest(model.read_bytes(), kwargs, versions, *(p.read_bytes() for p in extra if p.is_file()), *code)
     module = _user_module(name)
     own_dir = Path(module.__file__).resolve().parent

@@ -307,6 +307,7 @@ _LQG_SCENARIOS = ("seed000_sensor_gain_calm", "seed000_sensor_gain", "nominal")
 def _lqg_controllers(env: Any, ftc: Any) -> dict[str, Any]:
     """The paper's design and the LQG servos on one env (its plant: nonlinear or the linearization)."""
     from baselines.lqg import MMAE_GRID, MMAE_INITIAL, LQGServoPolicy, MultipleModelLQGPolicy, design_lqg_servo
+    from baselines.lqg_ftc import build_lqg_ftc
     from baselines.observer_ftc import ObserverFTCPolicy
 
     bank = [design_lqg_servo(env, f_design=(f, f)) for f in MMAE_GRID]
@@ -315,6 +316,7 @@ def _lqg_controllers(env: Any, ftc: Any) -> dict[str, Any]:
         "LQG servo, F_d = 0.5 I": LQGServoPolicy(env, design_lqg_servo(env, f_design=(0.5, 0.5))),
         "LQG servo, F_d = I": LQGServoPolicy(env, design_lqg_servo(env)),
         f"bank of LQG servos, F in {MMAE_GRID}": MultipleModelLQGPolicy(env, bank, initial=MMAE_INITIAL),
+        "lqg_ftc: robust LQG, then the LQG at the identified gain": build_lqg_ftc(env),
     }
 
 
@@ -331,7 +333,8 @@ def _lqg_lines(ftc: Any, ceiling: float) -> list[str]:
         "the measured h and V with Gauss-Markov disturbance states on h_dot and V_dot (seed 000's omega amplitudes, "
         "2 ft/s and 3 ft/s^2), built for F_d = 0.5 I (what the paper's design knows), lqr_integral's gains and the "
         "first-order feedforward. Beside it the paper's design, the same LQG built for F_d = I, and a bank of LQG "
-        "servos that picks its member by innovation likelihood (`MultipleModelLQGPolicy`). One episode each (the "
+        "servos that picks its member by innovation likelihood (`MultipleModelLQGPolicy`), and `lqg_ftc`. One "
+        "episode each (the "
         "scenarios draw nothing); plant `nonlinear` is the CRM, `linear` its trim linearization (seed 000's setting).",
         "",
         "| controller | plant | " + " | ".join(_LQG_SCENARIOS) + " |",
@@ -368,8 +371,10 @@ def _lqg_lines(ftc: Any, ceiling: float) -> list[str]:
         "(its h innovations are the same for every member), so only V's prediction errors carry F, and under "
         "omega(t) (3 ft/s^2 on V_dot at 1 rad/s) they were 1-4 ft/s for every member during the first 15 s when "
         "the bank was designed (not recomputed here). This is what stops the bank; the gain-margin ceiling "
-        f"(z/p)^2 = {ceiling:.2f} of the LTI problem does not forbid a fixed controller for [0.5, 1], which is "
-        "still to be found with flyable gains.",
+        f"(z/p)^2 = {ceiling:.2f} of the LTI problem does not forbid a fixed controller for [0.5, 1]. "
+        "`lqg_ftc` (`baselines/lqg_ftc.py`) flies one that is stable over [0.4, 1.05]^2 while it fits the V "
+        "sensor's gain to the model's input-output relation, then the LQG servo at that gain: it flies both cases "
+        "unaided.",
         "",
     ]
     return lines

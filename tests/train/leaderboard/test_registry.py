@@ -31,6 +31,21 @@ def test_content_hash_follows_the_weights_file(tmp_path):
     assert policy_content_hash("lqr_integral") != policy_content_hash("fuzzy_nominal")
 
 
+def test_a_builtins_hash_covers_the_designs_the_package_ships():
+    """A design file edited by hand keeps the key inside it: its bytes must re-key the built-ins that fly it."""
+    from baselines.design_store import SHIPPED_DIR
+
+    shipped = SHIPPED_DIR / "crm_rigid_robust_lqg.npz"
+    original = shipped.read_bytes()
+    before = policy_content_hash("lqg_ftc")
+    try:
+        shipped.write_bytes(original + b"\0")
+        assert policy_content_hash("lqg_ftc") != before
+    finally:
+        shipped.write_bytes(original)
+    assert policy_content_hash("lqg_ftc") == before
+
+
 _USER_POLICY = '''
 import numpy as np
 from helper import GAIN
