@@ -18,12 +18,12 @@ input-output relation of the model, while a loop that tolerates every gain of th
 
        \det(zI - \Phi)\, y_i = f_i\, C_i \operatorname{adj}(zI - \Phi)\, \Gamma\, u
 
-   whatever the loop, with ``f_i`` its sensor gain; filtered on both sides by
-   ``1 / lambda(z)``, ``lambda(z) = (z - e^{-a dt})^n``, it reads ``z_i = f_i phi_i`` and the
-   least-squares fit since the start gives ``f_hat = sum z phi / sum phi^2`` and its
-   ``R^2 = f_hat sum z phi / sum z^2``. The slow filter (``a`` = :data:`REGRESSION_BANDWIDTH`)
-   passes the reference's content and damps ``omega(t)``'s 1 rad/s, which enters the
-   relation as an error correlated with ``u`` through the feedback.
+   whatever the loop, with ``f_i`` its sensor gain. Made proper and stable by an observer-form
+   factorization and filtered on both sides by :data:`REGRESSION_SECTIONS` low-passes at
+   :data:`REGRESSION_BANDWIDTH`, it reads ``z_i = f_i phi_i``, and the least-squares fit since
+   the start gives ``f_hat = sum z phi / sum phi^2`` and its ``R^2 = f_hat sum z phi / sum z^2``.
+   The low-passes keep the reference's content and damp ``omega(t)``'s 1 rad/s, which enters
+   the relation as an error correlated with ``u`` through the feedback.
 3. **Reconfiguration**: the robust member flies until the V channel's fit explains
    :data:`MIN_FIT` of ``sum z^2`` with ``f_hat`` in :data:`PLAUSIBLE_GAINS`; from then on
    the bank member (:data:`MEMBER_GAINS`, LQG servos at ``F = f I``) nearest to ``f_hat`` in
@@ -43,8 +43,8 @@ What was chosen on what (the sensor ids' validation scenarios ``validation_nomin
 ``benchmarks/lqg_ftc_validation.py`` flies them, ``docs/fault_tolerance.md`` has the figures):
 the robust member's decay rate (:mod:`baselines.lqg_robust`), and :data:`REGRESSION_SECTIONS`
 of 1, 2, 3, 5, :data:`REGRESSION_BANDWIDTH` of 0.05, 0.1, 0.2, 0.5 rad/s and :data:`MIN_FIT`
-of 0.9, 0.97, 0.99: the setting whose neighbours all fly every validation episode, with the
-fitted gains nearest the truth. Set a priori: the grid (seed 001's lower bound 0.4 to 5 %
+of 0.9, 0.97, 0.99: the setting whose neighbours in corner and share all fly every validation
+episode, with the fitted gains nearest the truth. Set a priori: the grid (seed 001's lower bound 0.4 to 5 %
 above healthy), the start ``F_d`` (the geometric middle of [0.4, 1.05]), the members
 (neighbours within the band of each other) and :data:`PLAUSIBLE_GAINS`.
 """
@@ -73,7 +73,7 @@ __all__ = [
 
 #: The bank's common sensor gains: neighbours within each member's stable band ([0.86, 1.54] x F) of each other.
 MEMBER_GAINS = (0.45, 0.55, 0.7, 0.85, 1.0)
-#: Pole of the regression's filter ``1 / lambda(z)``, rad/s.
+#: Corner of each of the regression's low-passes, rad/s.
 REGRESSION_BANDWIDTH = 0.1
 #: Number of first-order low-passes both sides of the regression pass.
 REGRESSION_SECTIONS = 2
