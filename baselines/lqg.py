@@ -244,15 +244,40 @@ class LQGServoPolicy(ClassicalPolicy):
         y = self.reader.measured(observation, self.outputs) * self._ty_inv
         prior = state["estimate"]
         post = prior + rows_matvec(d.gain, y - rows_matvec(d.h, prior))
-        derivs = self.feedforward.derivatives(observation)
-        x_star, u_star = self.feedforward.evaluate(derivs)
-        reference = derivs[0]
-        command = u_star - rows_matvec(d.kx, post[:, : self._n] - x_star) - rows_matvec(d.ki, state["integral"])
-        increment = d.dt * (y / d.f_design - reference)
-        state["integral"] = conditional_integration(state["integral"], increment, command, -d.ki)
+        command, state["integral"] = self.law(observation, y, post[:, : self._n], state["integral"], d.kx, d.ki,
+                                              d.f_design)  # fmt: skip
         u = np.clip(command, -1.0, 1.0)
         state["estimate"] = rows_matvec(d.phi, post) + rows_matvec(d.gamma, u)
         return u
+
+    def law(
+        self,
+        observation: np.ndarray,
+        y: np.ndarray,
+        x_hat: np.ndarray,
+        integral: np.ndarray,
+        kx: np.ndarray,
+        ki: np.ndarray,
+        f_design: np.ndarray,
+        hold: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One step of the servo's law for every row: the unclipped command and the integral after the step.
+
+        ``u = u* - Kx (x_hat - x*) - Ki xi``, ``xi`` integrating ``y / F_d - r`` under conditional
+        integration. ``kx``, ``ki`` and ``f_design`` are one for all rows or one per row (a bank
+        flying different members); ``hold = (rows, command)`` first re-sets those rows' integral
+        (per-row ``ki``) so that their command is the given one: a bumpless switch of member.
+        """
+        derivs = self.feedforward.derivatives(observation)
+        x_star, u_star = self.feedforward.evaluate(derivs)
+        proportional = u_star - rows_matvec(kx, x_hat - x_star)
+        if hold is not None and np.any(hold[0]):
+            rows, held = hold
+            integral = integral.copy()
+            integral[rows] = np.linalg.solve(ki[rows], (proportional[rows] - held[rows])[..., None])[..., 0]
+        command = proportional - rows_matvec(ki, integral)
+        increment = self.design.dt * (y / f_design - derivs[0])
+        return command, conditional_integration(integral, increment, command, -ki)
 
 
 class FilterBank:
@@ -363,15 +388,9 @@ class MultipleModelLQGPolicy(ClassicalPolicy):
         innovation, post = self.bank.update(state["estimates"], y)
         state["log_posterior"] = self._update_posterior(state["log_posterior"], innovation)
         state["flown"] = self._switch(state["flown"], state["log_posterior"])
-        rows = np.arange(len(y))
         flown = state["flown"]
-        derivs = ref.feedforward.derivatives(observation)
-        x_star, u_star = ref.feedforward.evaluate(derivs)
-        reference = derivs[0]
-        x_hat = post[rows, flown, : ref._n]
-        command = u_star - rows_matvec(d0.kx, x_hat - x_star) - rows_matvec(d0.ki, state["integral"])
-        increment = d0.dt * (y / self._f[flown] - reference)
-        state["integral"] = conditional_integration(state["integral"], increment, command, -d0.ki)
+        x_hat = post[np.arange(len(y)), flown, : ref._n]
+        command, state["integral"] = ref.law(observation, y, x_hat, state["integral"], d0.kx, d0.ki, self._f[flown])
         u = np.clip(command, -1.0, 1.0)
         state["estimates"] = self.bank.predict(post, u)
         return u

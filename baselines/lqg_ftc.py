@@ -55,7 +55,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.linear import conditional_integration, discrete_kalman_gain, zero_order_hold
+from baselines.linear import discrete_kalman_gain, zero_order_hold
 from baselines.lqg import FilterBank, LQGServoDesign, LQGServoPolicy, design_lqg_servo
 from baselines.lqg_robust import cached_robust_lqg_design
 from baselines.policy import ClassicalPolicy, rows_matvec
@@ -156,7 +156,7 @@ class GainRegression:
         state["sums"] += np.stack([z * phi, phi * phi, z * z], axis=1)
 
     @staticmethod
-    def fit(state: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def fit(state: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Per row: the gain ``f_hat`` and the share of ``sum z^2`` it explains (0 before any signal)."""
         zp, pp, zz = state["sums"].T
         f_hat = zp / np.where(pp > 0, pp, 1.0)
@@ -210,20 +210,12 @@ class IdentifyingLQGPolicy(ClassicalPolicy):
         law = self.law
         y = law.reader.measured(observation, law.outputs) * law._ty_inv
         _, post = self.bank.update(state["estimates"], y)
-        derivs = law.feedforward.derivatives(observation)
-        x_star, u_star = law.feedforward.evaluate(derivs)
         flown = self._reconfigure(state)
-        kx, ki = self._kx[flown], self._ki[flown]
         x_hat = post[np.arange(len(y)), flown, : law._n]
-        proportional = u_star - rows_matvec(kx, x_hat - x_star)
-        switched = flown != state["flown"]
-        if np.any(switched):  # bumpless: the integral that gives the last command
-            gap = proportional[switched] - state["command"][switched]
-            state["integral"][switched] = np.linalg.solve(ki[switched], gap[..., None])[..., 0]
+        switch = (flown != state["flown"], state["command"])  # bumpless: the integral that gives the last command
+        command, state["integral"] = law.law(observation, y, x_hat, state["integral"], self._kx[flown],
+                                             self._ki[flown], self._f[flown], hold=switch)  # fmt: skip
         state["flown"] = flown
-        command = proportional - rows_matvec(ki, state["integral"])
-        increment = law.design.dt * (y / self._f[flown] - derivs[0])
-        state["integral"] = conditional_integration(state["integral"], increment, command, -ki)
         u = np.clip(command, -1.0, 1.0)
         state["command"] = command
         state["estimates"] = self.bank.predict(post, u)

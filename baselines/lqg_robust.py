@@ -99,12 +99,14 @@ def robust_lqg_design(
     scale = np.abs(theta0) + 1e-3 * np.abs(theta0).max()
     pairs = [np.array(pair) for pair in product(grid, repeat=2)]
 
+    unit = np.eye(theta0.size)
+
     def cost(theta: np.ndarray) -> tuple[float, np.ndarray]:
         design = _with_parameters(start, theta)
         loops = [sampled_lqg_loop(design, f) for f in pairs]
         steps = []
         for k in range(theta.size):
-            moved = _with_parameters(start, theta + np.eye(theta.size)[k])
+            moved = _with_parameters(start, theta + unit[k])
             steps.append([sampled_lqg_loop(moved, f) - m for f, m in zip(pairs, loops, strict=True)])
         excess, grad = [], []
         for v, m in enumerate(loops):

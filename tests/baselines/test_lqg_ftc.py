@@ -79,7 +79,7 @@ def test_it_flies_nominal_and_seed000s_fault_without_being_told(env, scenario, f
     """Seed 000's fault with omega(t) for its 500 s, and the healthy vehicle, by the same policy."""
     policy = build_lqg_ftc(env)
     (result,) = fly(policy, env.spec.id, OUTPUTS_SERVO, [Episode(scenario, 0)])
-    assert result["termination"] is None and result["score"] < 0.05  # measured 0.01-0.02
+    assert result["termination"] is None and result["score"] < 0.05  # measured (rigid): 0.007 nominal, 0.041 seed 000
     assert MEMBER_GAINS[policy.state["flown"][0] - 1] in flown
 
 
