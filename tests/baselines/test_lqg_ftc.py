@@ -39,7 +39,7 @@ def test_the_robust_member_ships_for_both_vehicles(monkeypatch, tmp_path):
         assert np.all(np.isfinite(design.gain)) and np.all(np.isfinite(design.kx))
 
 
-def test_the_robust_member_is_stable_over_the_whole_sensor_gain_box(env):
+def test_the_robust_member_is_stable_on_a_dense_grid_of_the_sensor_gain_box(env):
     """Certified by eigenvalues, not by the search's cost: the grid decays at the rate, a 15 x 15 grid is stable."""
     design = cached_robust_lqg_design(env)
 

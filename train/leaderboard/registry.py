@@ -384,9 +384,9 @@ BUILTIN: dict[str, PolicySpec] = {
         ),
         _builtin(
             "lqg_ftc",
-            "Fault-tolerant, not told the fault: a robust LQG servo (stable for every h, V sensor gain in [0.4, 1.05]) "
-            "flies until a least-squares fit of the airspeed sensor's gain to the model's input-output relation "
-            "holds, then the LQG servo of the bank (F = 0.45 ... 1) nearest that gain, latched",
+            "Fault-tolerant, not told the fault: a robust LQG servo (stable on a dense grid of h, V sensor gains "
+            "over [0.4, 1.05]^2) flies until a least-squares fit of the airspeed sensor's gain to the model's "
+            "input-output relation holds, then the LQG servo of the bank (F = 0.45 ... 1) nearest that gain, latched",
             OUTPUTS_SERVO, _lqg_ftc, "baselines.lqg_ftc",
         ),
     )

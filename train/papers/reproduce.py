@@ -372,9 +372,9 @@ def _lqg_lines(ftc: Any, ceiling: float) -> list[str]:
         "omega(t) (3 ft/s^2 on V_dot at 1 rad/s) they were 1-4 ft/s for every member during the first 15 s when "
         "the bank was designed (not recomputed here). This is what stops the bank; the gain-margin ceiling "
         f"(z/p)^2 = {ceiling:.2f} of the LTI problem does not forbid a fixed controller for [0.5, 1]. "
-        "`lqg_ftc` (`baselines/lqg_ftc.py`) flies one that is stable over [0.4, 1.05]^2 while it fits the V "
-        "sensor's gain to the model's input-output relation, then the LQG servo at that gain: it flies both cases "
-        "unaided.",
+        "`lqg_ftc` (`baselines/lqg_ftc.py`) flies one that is stable on a dense grid over [0.4, 1.05]^2 while it "
+        "fits the V sensor's gain to the model's input-output relation, then the LQG servo at that gain: it flies "
+        "both cases unaided.",
         "",
     ]
     return lines
