@@ -209,12 +209,21 @@ class ClassicalPolicy:
         batch = obs[None] if single else obs
         n = batch.shape[0]
         if self._state is None or self._rows != n:
-            self._state, self._rows = self._initial_state(n), n
+            self.restart(n)
         elif episode_start is not None:
-            restart = np.flatnonzero(np.atleast_1d(episode_start))
-            if restart.size:
-                fresh = self._initial_state(restart.size)
-                for key, value in fresh.items():
-                    self._state[key][restart] = value
+            self.restart(n, np.flatnonzero(np.atleast_1d(episode_start)))
         out = np.asarray(self._act(batch, self._state), dtype=np.float32)
         return (out[0] if single else out), None
+
+    def restart(self, n: int, rows: np.ndarray | None = None) -> None:
+        """Start fresh episodes on ``rows`` (every row if ``None``, or if the batch is not ``n`` rows).
+
+        What ``predict`` does on ``episode_start``; for a caller that steps the policy's rows itself
+        (a residual law on it, :class:`train.agents.residual.FTCLaw`).
+        """
+        if self._state is None or self._rows != n or rows is None:
+            self._state, self._rows = self._initial_state(n), n
+        elif len(rows):
+            fresh = self._initial_state(len(rows))
+            for key, value in fresh.items():
+                self._state[key][rows] = value

@@ -36,7 +36,7 @@ import numpy as np
 
 import hv_envs
 from baselines.policy import rows_matvec
-from train.agents.residual import SERVO_BASES, DirectLaw, ResidualAgent, ResidualLaw, ServoLaw
+from train.agents.residual import SERVO_BASES, DirectLaw, FTCLaw, ResidualAgent, ResidualLaw, ServoLaw
 from train.agents.training_env import TrainingSampler
 from train.agents.validation import ValidationLog, append_row, first_episodes, validation_score
 from train.eval.provenance import git_revision
@@ -53,7 +53,9 @@ __all__ = [
 ]
 
 #: What an ARS linear policy can act on.
-BASES = ("lqr_integral", "lqr_dead_reckoning", *SERVO_BASES, "none")
+#: The base laws that read the reference's rate and acceleration (the servos' feedforward).
+REFERENCE_BASES = (*SERVO_BASES, "active_ftc")
+BASES = ("lqr_integral", "lqr_dead_reckoning", *REFERENCE_BASES, "none")
 
 #: How cards and leaderboard descriptions name a pure policy with ``innovations=True``.
 OBSERVER_FEATURES = "observing the dead reckoning's integral and innovations"
@@ -82,9 +84,9 @@ class ARSArgs:
     input_bound: float = 0.2
     base: str = "lqr_integral"
     """The law the linear policy acts on: a residual on ``"lqr_integral"``, ``"lqr_dead_reckoning"``
-    (:class:`baselines.dead_reckoning.DeadReckoningLQR`) or a servo of
-    :data:`train.agents.residual.SERVO_BASES` (:class:`train.agents.residual.ServoLaw`), or
-    ``"none"`` (pure RL, ``M = 0`` holds trim)."""
+    (:class:`baselines.dead_reckoning.DeadReckoningLQR`), a servo of
+    :data:`train.agents.residual.SERVO_BASES` (:class:`train.agents.residual.ServoLaw`) or
+    ``"active_ftc"`` (:class:`train.agents.residual.FTCLaw`), or ``"none"`` (pure RL, ``M = 0`` holds trim)."""
     innovations: bool = False
     """Observe :meth:`train.agents.residual.ResidualLaw.innovation` (measured minus predicted h, V change); a pure
     policy (``base="none"``) also the dead-reckoned error integral (:class:`train.agents.residual.DirectLaw`)."""
@@ -109,6 +111,8 @@ class ARSArgs:
             raise ValueError(f"episode_s must be a finite number > 0 or None, got {self.episode_s!r}")
         if self.base not in BASES:
             raise ValueError(f"base={self.base!r} is not allowed; allowed: {list(BASES)}")
+        if self.base == "active_ftc" and self.innovations:
+            raise ValueError("innovations=True is not allowed with base='active_ftc' (the FTC corrects h, V itself)")
         if self.env not in hv_envs.ENV_IDS:
             raise ValueError(f"env={self.env!r} is not a hv_envs id; allowed: {sorted(hv_envs.ENV_IDS)}")
 
@@ -132,7 +136,7 @@ def _env_kwargs(args: ARSArgs) -> dict[str, Any]:
     from baselines.linear import reference_env_kwargs
     from train.agents.sb3 import default_env_kwargs
 
-    servo = reference_env_kwargs(2) if args.base in SERVO_BASES else {}
+    servo = reference_env_kwargs(2) if args.base in REFERENCE_BASES else {}
     return {**default_env_kwargs(args.env), **servo}
 
 
@@ -142,7 +146,7 @@ def _episode_s(args: ARSArgs) -> float:
     return 100.0 if args.env.startswith("Flexible") else 60.0
 
 
-Law = ResidualLaw | ServoLaw | DirectLaw
+Law = ResidualLaw | ServoLaw | FTCLaw | DirectLaw
 
 
 def _fly(venv: Any, law: Law, policies: list[LinearResidual], seeds: list[int]) -> tuple[np.ndarray, int]:
@@ -187,6 +191,8 @@ def make_law(env: gym.Env, law: dict[str, Any]) -> Law:
     base = law.get("base", "lqr_integral")
     if base == "none":
         return DirectLaw(env, innovations=bool(law.get("innovations", False)))
+    if base == "active_ftc":
+        return FTCLaw(env, float(law["ref_bound"]), float(law["input_bound"]))
     if base in SERVO_BASES:
         return ServoLaw(env, base, float(law["ref_bound"]), float(law["input_bound"]),
                         innovations=bool(law.get("innovations", False)))  # fmt: skip

@@ -163,6 +163,29 @@ def _servo_residual_jobs() -> list[Job]:
     return jobs
 
 
+def _ftc_residual_jobs() -> list[Job]:
+    """Residuals on ``active_ftc`` (:class:`train.agents.residual.FTCLaw`), the servo residual's recipe, every id.
+
+    Actuator ids first: their training covers held-out families (the gain tiers), where a residual
+    has the most to add to the FTC. Then an ablation on the rigid actuator id: a fifth of the
+    perturbation and of the step.
+    """
+    ids = sorted(SHORT.items(), key=lambda item: hv_envs.ENV_IDS[item[0]].target != "actuator")
+    extra = ("--base", "active_ftc", "--episode-s", "100")
+    jobs = [
+        Job(f"ars_ftc_{short}_s{seed}", "ars", env, seed, ARS_ITERATIONS, residual=True, extra=extra)
+        for env, short in ids
+        for seed in SEEDS
+    ]
+    # smaller perturbations and steps, for a base that every step of the recipe's size made worse on validation
+    small = (*extra, "--noise", "0.002", "--step-size", "0.002")
+    env = "HypersonicActuatorFault-v0"
+    name = "ablation_ars_ftc_step002_rigid_actuator"
+    return jobs + [
+        Job(f"{name}_s{seed}", "ars", env, seed, ARS_ITERATIONS, residual=True, extra=small) for seed in SEEDS
+    ]
+
+
 def _distill_jobs() -> list[Job]:
     """The recurrent residual on lqr_integral that infers the sensor fault's innovation (sensor ids).
 
@@ -416,6 +439,7 @@ def _ordered() -> list[Job]:
     main, others = _main_jobs(), _other_jobs()
     first = [j for j in others if j.name.startswith(("ablation_residual", "ppo_residual", "ablation_ars"))]
     later = _dead_reckoning_jobs() + _linear_jobs() + _off_policy_jobs() + _distill_jobs() + _servo_residual_jobs()
+    later += _ftc_residual_jobs()
     return first + main + later + [j for j in others if j not in first] + _deep_jobs()
 
 

@@ -24,12 +24,14 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from baselines.active_ftc import ActiveFTC
 from baselines.policy import rows_matvec
 
 __all__ = [
     "SERVO_BASES",
     "CriticWarmup",
     "DirectLaw",
+    "FTCLaw",
     "ResidualAgent",
     "ResidualLaw",
     "ResidualVecEnv",
@@ -233,6 +235,82 @@ class ServoLaw(ResidualLaw):
         from baselines.linear import conditional_integration
 
         self.z = conditional_integration(self.z, increment, self._command, -self.ki)
+
+
+class FTCLaw:
+    """:class:`ResidualLaw`'s two entry points on the active FTC (:class:`baselines.active_ftc.ActiveFTC`).
+
+    The base action is ``active_ftc``'s: its fault detection, identification and re-designed servo,
+    its sensor corrections. The agent acts where it acts on the other laws, inside the FTC's loop,
+    so that the FTC sees its own full command and does not read the residual as a fault:
+
+    * the integrators' input ``e - shift`` with ``shift = ref_bound * a_ref`` (scaled units), after
+      the FTC's own sensor correction;
+    * ``input_bound * a_u`` added to the law's command before the believed actuator's range and
+      hold (a stuck input stays held; a rate-limited one is left to the FTC).
+
+    Its observation is the env's and the FTC's integral ``/ 10 s``, as on the servos. Not the FTC's
+    belief of the inputs: its offsets barely move over the training faults (standard deviation
+    0.001-0.007 on the rigid actuator id), so the training's normalization blows up the ones the FTC
+    identifies on a fault about zero deflection (z-scores of 200), and a residual that observed them
+    took a validation score from 0.030 to 0.14 in two ARS iterations. With a zero residual the law IS
+    ``active_ftc``.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        Full observation with the reference derivatives (:func:`baselines.linear.reference_env_kwargs`).
+    ref_bound, input_bound : see :class:`ResidualLaw`
+    """
+
+    innovations = False
+
+    def __init__(self, env: gym.Env, ref_bound: float = 1.0, input_bound: float = 0.2) -> None:
+        for name, value in (("ref_bound", ref_bound), ("input_bound", input_bound)):
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        self.ftc = _ResidualFTC(env)
+        self.ref_bound, self.input_bound = float(ref_bound), float(input_bound)
+        self._p, self._m = len(self.ftc.outputs), self.ftc.plant.B.shape[1]
+        self.n_obs = int(np.prod(env.observation_space.shape)) + self._p
+        self.n_act = self._p + self._m
+        self.ftc.restart(0)
+
+    @property
+    def z(self) -> np.ndarray:
+        """The FTC's integral ``(N, p)``: the batch the law is sized to."""
+        return self.ftc.state["integral"]
+
+    def reset(self, n: int, rows: np.ndarray | None = None) -> None:
+        """Start the FTC afresh on ``rows`` (all rows if ``None``) of a batch of ``n``."""
+        self.ftc.restart(n, None if rows is None else np.asarray(rows))
+
+    def observe(self, obs: np.ndarray, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """The agent's observation of ``rows``: the env's and ``z / 10 s``, ``(K, m + p)``."""
+        return np.concatenate([obs, self.z[rows] / INTEGRAL_OBS_S], axis=1).astype(np.float32)
+
+    def act(self, obs: np.ndarray, residual: np.ndarray) -> np.ndarray:
+        """The env action for the env observation ``obs`` and the agent's action; advances the FTC."""
+        residual = np.clip(np.asarray(residual, dtype=float).reshape(obs.shape[0], self.n_act), -1.0, 1.0)
+        self.ftc.shift = self.ref_bound * residual[:, : self._p]
+        self.ftc.input_residual = self.input_bound * residual[:, self._p :]
+        return self.ftc.predict(obs)[0]
+
+
+class _ResidualFTC(ActiveFTC):
+    """``active_ftc`` with :class:`FTCLaw`'s entry points ``shift`` (N, p) and ``input_residual`` (N, m)."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env, name="active_ftc")
+        self.shift: np.ndarray | float = 0.0
+        self.input_residual: np.ndarray | float = 0.0
+
+    def _reconfigure(self, observation, x, error, state):
+        x, error = super()._reconfigure(observation, x, error, state)
+        return x, error - self.shift
+
+    def _command(self, v, last, d):
+        return super()._command(v + np.where(d["rated"], 0.0, self.input_residual), last, d)
 
 
 class DirectLaw:

@@ -217,3 +217,31 @@ def test_a_zero_residual_on_a_servo_law_flies_the_servo(base):
         assert a["score"] == pytest.approx(s["score"], rel=1e-9) and a["steps"] == s["steps"] == 600
     with pytest.raises(ValueError, match="base='lqr_integral' is not allowed"):
         ServoLaw(env, "lqr_integral")
+
+
+def test_a_zero_residual_on_the_ftc_law_flies_active_ftc_and_the_residual_enters_its_loop():
+    from baselines.linear import reference_env_kwargs
+    from train.agents.residual import FTCLaw
+    from train.eval.runner import Episode, fly, single_env
+    from train.leaderboard.registry import build_policy
+
+    for env_id, scenario in (("HypersonicActuatorFault-v0", "seed001_actuator_gain"),
+                             ("HypersonicSensorFault-v0", "seed000_sensor_gain_calm")):  # fmt: skip
+        kwargs = {**KWARGS, **reference_env_kwargs(2), "episode_s": 30.0}
+        env = single_env(env_id, kwargs)
+        episodes = [Episode("nominal", 0), Episode(scenario, 1)]
+        agent = fly(ResidualAgent(_Zero(), FTCLaw(env), lambda o: o), env_id, kwargs, episodes)
+        ftc = fly(build_policy("active_ftc", env), env_id, kwargs, episodes)
+        for a, f in zip(agent, ftc, strict=True):
+            assert a["score"] == f["score"] and a["steps"] == f["steps"] == 600
+    law = FTCLaw(env, ref_bound=0.5, input_bound=0.2)
+    obs, _ = env.reset(seed=0)
+    law.reset(1)
+    assert law.observe(obs[None]).shape == (1, law.n_obs)
+    base = FTCLaw(env)
+    base.reset(1)
+    pushed = law.act(obs[None], np.array([[0.0, 0.0, 1.0, 0.0]]))
+    held = base.act(obs[None], np.zeros((1, 4)))
+    np.testing.assert_allclose(pushed - held, [[0.2, 0.0]], atol=1e-6)  # the input residual reaches the command
+    with pytest.raises(ValueError, match="input_bound must be a finite number >= 0"):
+        FTCLaw(env, input_bound=-1.0)
