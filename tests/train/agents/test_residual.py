@@ -245,3 +245,18 @@ def test_a_zero_residual_on_the_ftc_law_flies_active_ftc_and_the_residual_enters
     np.testing.assert_allclose(pushed - held, [[0.2, 0.0]], atol=1e-6)  # the input residual reaches the command
     with pytest.raises(ValueError, match="input_bound must be a finite number >= 0"):
         FTCLaw(env, input_bound=-1.0)
+
+
+def test_the_ftc_law_shift_moves_the_point_the_ftc_settles_at():
+    from baselines.linear import reference_env_kwargs
+    from train.agents.residual import FTCLaw
+
+    env = gym.make(ID, scenario="nominal", **{**KWARGS, **reference_env_kwargs(2)})
+    law = FTCLaw(env, ref_bound=1.0, input_bound=0.0)
+    law.reset(1)
+    obs, _ = env.reset(seed=0)
+    for _ in range(int(200 / env.unwrapped.control_dt)):
+        obs, _, terminated, _, info = env.step(law.act(obs[None], np.array([[0.1, 0.0, 0.0, 0.0]]))[0])
+        assert not terminated
+    err_h = obs[env.unwrapped.observation_names.index("err_h")] * 1000.0
+    assert err_h == pytest.approx(100.0, abs=5.0)
