@@ -62,11 +62,15 @@ def test_campaign_trains_three_seeds_of_each_shipped_recipe_on_every_id():
             assert {f"recurrent_residual_{short}_s{s}" for s in SEEDS} <= names
             dr = [j for j in JOBS if j.name in {f"ars_linear_dr_{short}_s{s}" for s in SEEDS}]
             assert len(dr) == len(SEEDS) and all("--innovations" in j.extra for j in dr)
-    residuals = [j for j in JOBS if "residual" in j.name or j.name.startswith("ars_servo_")]
+    residuals = [
+        j for j in JOBS if "residual" in j.name or j.name.startswith(("ars_servo_", "ars_ftc_", "ablation_ars_ftc_"))
+    ]
     assert all(j.residual == (j in residuals or (j.algo == "ars" and "--base" not in j.extra)) for j in JOBS)
     for short in SHORT.values():
         servo = [j for j in JOBS if j.name in {f"ars_servo_{'dr_' * ('sensor' in short)}{short}_s{s}" for s in SEEDS}]
         assert len(servo) == len(SEEDS) and all(("--innovations" in j.extra) == ("sensor" in short) for j in servo)
+        ftc = [j for j in JOBS if j.name in {f"ars_ftc_{short}_s{s}" for s in SEEDS}]
+        assert len(ftc) == len(SEEDS) and all(j.extra[:2] == ("--base", "active_ftc") for j in ftc)
     assert all("--base" in j.extra and "none" in j.extra for j in JOBS if j.name.startswith("ars_linear"))
     residual = {j.name: j.extra for j in JOBS if j.name.startswith("ars_residual_") and "_dr_" not in j.name}
     assert all(
