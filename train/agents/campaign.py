@@ -343,6 +343,20 @@ def _deep_jobs() -> list[Job]:
     # for the validation score at equal steps where SAC begins to fly
     explore.append(Job(f"ablation_v2_sac_torch_{SHORT[SPEED_ENV]}_s0", "sac", SPEED_ENV, 0, DEEP_STEPS["sac"]))
     explore += long_checks[1:]
+    # TD3 by sbx did not fly its 1 M validation where the first generation's TD3 by SB3 had: the observation
+    # (the reference's acceleration, which the first generation lacked) against the backend, three seeds
+    explore += [
+        Job(
+            f"ablation_v2_td3_noacc_{SHORT[SPEED_ENV]}_s{seed}",
+            "td3",
+            SPEED_ENV,
+            seed,
+            DEEP_STEPS["td3"],
+            env_kwargs={"reference_acceleration": False},
+            backend="jax",
+        )  # fmt: skip
+        for seed in SEEDS
+    ]
     round0 = jobs.index(deep_job("ppo", envs[-1], 0)) + 1
     return jobs[:first] + speed + jobs[first:round0] + explore + jobs[round0:]
 

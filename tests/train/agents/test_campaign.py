@@ -53,3 +53,18 @@ def test_start_from_copies_a_finished_run_once_and_refuses_an_unfinished_one(tmp
     (source / "config.json").write_text(json.dumps({"n_timesteps": 100, "num_timesteps": 40}))
     with pytest.raises(ValueError, match="start_from='a'.*not a finished run"):
         campaign._start_from(Job("c", "sac", "HypersonicActuatorFault-v0", 0, 200, start_from="a"), tmp_path)
+
+
+def test_the_td3_observation_ablation_differs_from_the_recipe_only_by_the_reference_acceleration():
+    by_name = {j.name: j for j in JOBS}
+    for seed in SEEDS:
+        recipe = deep_job("td3", campaign.SPEED_ENV, seed)
+        ablation = by_name[f"ablation_v2_td3_noacc_{SHORT[campaign.SPEED_ENV]}_s{seed}"]
+        cmd = ablation.command(campaign.ROOT)
+        assert json.loads(cmd[cmd.index("--env-kwargs") + 1]) == {"reference_acceleration": False}
+        assert (ablation.algo, ablation.timesteps, ablation.backend, ablation.hyperparams) == (
+            recipe.algo,
+            recipe.timesteps,
+            recipe.backend,
+            recipe.hyperparams,
+        )
