@@ -344,18 +344,20 @@ def _deep_jobs() -> list[Job]:
     explore.append(Job(f"ablation_v2_sac_torch_{SHORT[SPEED_ENV]}_s0", "sac", SPEED_ENV, 0, DEEP_STEPS["sac"]))
     explore += long_checks[1:]
     # TD3 by sbx did not fly its 1 M validation where the first generation's TD3 by SB3 had: the observation
-    # (the reference's acceleration, which the first generation lacked) against the backend, three seeds
+    # (the reference's acceleration, which the first generation lacked) against the backend, three seeds; on
+    # the rigid actuator id first, then (chosen there on validation) on the other ids, seed by seed
     explore += [
         Job(
-            f"ablation_v2_td3_noacc_{SHORT[SPEED_ENV]}_s{seed}",
+            f"ablation_v2_td3_noacc_{SHORT[env]}_s{seed}",
             "td3",
-            SPEED_ENV,
+            env,
             seed,
             DEEP_STEPS["td3"],
             env_kwargs={"reference_acceleration": False},
             backend="jax",
         )  # fmt: skip
-        for seed in SEEDS
+        for env, seeds in [(SPEED_ENV, SEEDS), *((e, (s,)) for s in SEEDS for e in others)]
+        for seed in seeds
     ]
     round0 = jobs.index(deep_job("ppo", envs[-1], 0)) + 1
     return jobs[:first] + speed + jobs[first:round0] + explore + jobs[round0:]

@@ -1,5 +1,6 @@
 """The campaign's second-generation jobs and its --first selection."""
 
+import itertools
 import json
 
 from train.agents import campaign
@@ -57,9 +58,10 @@ def test_start_from_copies_a_finished_run_once_and_refuses_an_unfinished_one(tmp
 
 def test_the_td3_observation_ablation_differs_from_the_recipe_only_by_the_reference_acceleration():
     by_name = {j.name: j for j in JOBS}
-    for seed in SEEDS:
-        recipe = deep_job("td3", campaign.SPEED_ENV, seed)
-        ablation = by_name[f"ablation_v2_td3_noacc_{SHORT[campaign.SPEED_ENV]}_s{seed}"]
+    for env, seed in itertools.product(SHORT, SEEDS):
+        recipe = deep_job("td3", env, seed)
+        ablation = by_name[f"ablation_v2_td3_noacc_{SHORT[env]}_s{seed}"]
+        assert ablation.env == env and ablation.seed == seed
         cmd = ablation.command(campaign.ROOT)
         assert json.loads(cmd[cmd.index("--env-kwargs") + 1]) == {"reference_acceleration": False}
         assert (ablation.algo, ablation.timesteps, ablation.backend, ablation.hyperparams) == (
