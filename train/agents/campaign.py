@@ -285,10 +285,20 @@ def _deep_jobs() -> list[Job]:
     for seed in SEEDS:
         for algo in ("sac", "td3", "ppo"):
             jobs += [deep_job(algo, env, seed) for env in envs]
-    speed = [
-        Job(f"ablation_v2_sac_torch_{SHORT[SPEED_ENV]}_s0", "sac", SPEED_ENV, 0, SPEED_STEPS),
-        Job(f"ablation_v2_crossq_{SHORT[SPEED_ENV]}_s0", "crossq", SPEED_ENV, 0, SPEED_STEPS, backend="jax"),
-    ]
+    crossq = Job(f"ablation_v2_crossq_{SHORT[SPEED_ENV]}_s0", "crossq", SPEED_ENV, 0, SPEED_STEPS, backend="jax")
+    speed = [Job(f"ablation_v2_sac_torch_{SHORT[SPEED_ENV]}_s0", "sac", SPEED_ENV, 0, SPEED_STEPS), crossq]
+    # CrossQ still departed everywhere at SPEED_STEPS: its copy trained on to the sbx SAC seed's 1 M
+    speed.append(
+        Job(
+            f"ablation_v2_crossq_1m_{SHORT[SPEED_ENV]}_s0",
+            "crossq",
+            SPEED_ENV,
+            0,
+            DEEP_STEPS["sac"],
+            backend="jax",
+            start_from=crossq.name,
+        )  # fmt: skip
+    )
     # recipe checks of SAC that its first seed's curve called for (still departing at 600 k steps):
     # the published controllers' update ratio (one gradient step per env step, against 1/4), and
     # layer-normalized critics (sbx's layer_norm: the critics only, the actor converts as before)
