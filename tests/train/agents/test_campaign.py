@@ -70,3 +70,12 @@ def test_the_td3_observation_ablation_differs_from_the_recipe_only_by_the_refere
             recipe.backend,
             recipe.hyperparams,
         )
+
+
+def test_crossq_trains_on_from_its_speed_run_to_the_sac_budget():
+    by_name = {j.name: j for j in JOBS}
+    longer = by_name[f"ablation_v2_crossq_1m_{SHORT[campaign.SPEED_ENV]}_s0"]
+    first = by_name[longer.start_from]
+    assert (first.algo, first.timesteps) == ("crossq", campaign.SPEED_STEPS)
+    assert (longer.algo, longer.backend, longer.timesteps) == ("crossq", "jax", DEEP_STEPS["sac"])
+    assert [j.name for j in JOBS].index(first.name) < [j.name for j in JOBS].index(longer.name)
