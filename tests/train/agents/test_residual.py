@@ -38,17 +38,21 @@ def test_a_zero_residual_is_exactly_lqr_integral():
         assert not (terminated or truncated)
 
 
+def _settled_h_error_ft(env, law) -> float:
+    """The measured h error, ft, after 200 s of a constant 0.1 shift of the law's integrator input."""
+    law.reset(1)
+    obs, _ = env.reset(seed=0)
+    for _ in range(int(200 / env.unwrapped.control_dt)):
+        obs, _, terminated, _, _ = env.step(law.act(obs[None], np.array([[0.1, 0.0, 0.0, 0.0]]))[0])
+        assert not terminated
+    return float(obs[env.unwrapped.observation_names.index("err_h")] * 1000.0)
+
+
 def test_the_residual_moves_the_point_the_loop_settles_at():
     # a constant shift of the integrator's input: the measured h error settles at ref_bound * a_ref
     env = gym.make(ID, scenario="nominal", **KWARGS)
     law = ResidualLaw(env, ref_bound=1.0, input_bound=0.0)
-    law.reset(1)
-    obs, _ = env.reset(seed=0)
-    for _ in range(int(200 / env.unwrapped.control_dt)):
-        obs, _, terminated, _, info = env.step(law.act(obs[None], np.array([[0.1, 0.0, 0.0, 0.0]]))[0])
-        assert not terminated
-    err_h = obs[env.unwrapped.observation_names.index("err_h")] * 1000.0
-    assert err_h == pytest.approx(100.0, abs=5.0)
+    assert _settled_h_error_ft(env, law) == pytest.approx(100.0, abs=5.0)
 
 
 def test_bad_residual_bounds_raise():
@@ -253,10 +257,4 @@ def test_the_ftc_law_shift_moves_the_point_the_ftc_settles_at():
 
     env = gym.make(ID, scenario="nominal", **{**KWARGS, **reference_env_kwargs(2)})
     law = FTCLaw(env, ref_bound=1.0, input_bound=0.0)
-    law.reset(1)
-    obs, _ = env.reset(seed=0)
-    for _ in range(int(200 / env.unwrapped.control_dt)):
-        obs, _, terminated, _, info = env.step(law.act(obs[None], np.array([[0.1, 0.0, 0.0, 0.0]]))[0])
-        assert not terminated
-    err_h = obs[env.unwrapped.observation_names.index("err_h")] * 1000.0
-    assert err_h == pytest.approx(100.0, abs=5.0)
+    assert _settled_h_error_ft(env, law) == pytest.approx(100.0, abs=5.0)
