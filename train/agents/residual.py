@@ -46,6 +46,18 @@ SERVO_BASES = {"lqr_servo": False, "robust_servo": False, "dead_reckoning_servo"
 INTEGRAL_OBS_S = 10.0
 
 
+def _require_bounds(ref_bound: float, input_bound: float) -> None:
+    """Refuse a residual law's bounds unless both are finite and >= 0."""
+    for name, value in (("ref_bound", ref_bound), ("input_bound", input_bound)):
+        if not (np.isfinite(value) and value >= 0):
+            raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+
+
+def _bounded(residual: np.ndarray, rows: int, n_act: int) -> np.ndarray:
+    """The agent's action as ``(rows, n_act)`` floats clipped to [-1, 1]."""
+    return np.clip(np.asarray(residual, dtype=float).reshape(rows, n_act), -1.0, 1.0)
+
+
 class ResidualLaw:
     """The base LQR with the residual's two entry points, for ``N`` rows at once.
 
@@ -82,9 +94,7 @@ class ResidualLaw:
         from baselines.dead_reckoning import AnalyticRedundancy, DeadReckoner, require_h_v
         from baselines.lqr import LQRIntegralPolicy
 
-        for name, value in (("ref_bound", ref_bound), ("input_bound", input_bound)):
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        _require_bounds(ref_bound, input_bound)
         base = env.unwrapped
         if base.task.action_mode != "absolute":
             raise ValueError(f"the residual law needs action_mode='absolute', got {base.task.action_mode!r}")
@@ -149,7 +159,7 @@ class ResidualLaw:
 
     def act(self, obs: np.ndarray, residual: np.ndarray) -> np.ndarray:
         """The env action for the env observation ``obs`` and the agent's action; advances ``z``."""
-        residual = np.clip(np.asarray(residual, dtype=float).reshape(obs.shape[0], self.n_act), -1.0, 1.0)
+        residual = _bounded(residual, obs.shape[0], self.n_act)
         x = self._scaled_state(obs)
         p = len(self.e_index)
         u = -rows_matvec(self.kx, x) - rows_matvec(self.ki, self.z) + self.input_bound * residual[:, p:]
@@ -219,7 +229,7 @@ class ServoLaw(ResidualLaw):
 
     def act(self, obs: np.ndarray, residual: np.ndarray) -> np.ndarray:
         """The env action for the env observation ``obs`` and the agent's action; advances the law."""
-        residual = np.clip(np.asarray(residual, dtype=float).reshape(obs.shape[0], self.n_act), -1.0, 1.0)
+        residual = _bounded(residual, obs.shape[0], self.n_act)
         x = self._scaled_state(obs)
         p = len(self.e_index)
         derivs, self.acceleration = self.feedforward.terms(np.asarray(obs, dtype=float), self.acceleration)
@@ -266,9 +276,7 @@ class FTCLaw:
     innovations = False
 
     def __init__(self, env: gym.Env, ref_bound: float = 1.0, input_bound: float = 0.2) -> None:
-        for name, value in (("ref_bound", ref_bound), ("input_bound", input_bound)):
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        _require_bounds(ref_bound, input_bound)
         self.ftc = _ResidualFTC(env)
         self.ref_bound, self.input_bound = float(ref_bound), float(input_bound)
         self._p, self._m = len(self.ftc.outputs), self.ftc.plant.B.shape[1]
@@ -291,7 +299,7 @@ class FTCLaw:
 
     def act(self, obs: np.ndarray, residual: np.ndarray) -> np.ndarray:
         """The env action for the env observation ``obs`` and the agent's action; advances the FTC."""
-        residual = np.clip(np.asarray(residual, dtype=float).reshape(obs.shape[0], self.n_act), -1.0, 1.0)
+        residual = _bounded(residual, obs.shape[0], self.n_act)
         self.ftc.shift = self.ref_bound * residual[:, : self._p]
         self.ftc.input_residual = self.input_bound * residual[:, self._p :]
         return self.ftc.predict(obs)[0]
