@@ -166,9 +166,9 @@ def _servo_residual_jobs() -> list[Job]:
 def _ftc_residual_jobs() -> list[Job]:
     """Residuals on ``active_ftc`` (:class:`train.agents.residual.FTCLaw`), the servo residual's recipe, every id.
 
-    Actuator ids first: their training covers held-out families (the gain tiers), where a residual
-    has the most to add to the FTC. Then an ablation on the rigid actuator id: a fifth of the
-    perturbation and of the step.
+    Actuator ids first: their held-out gain tiers are where the FTC leaves the most to add (their
+    training draws gains about trim, the tiers gains about zero). Then an ablation on the rigid
+    actuator id: a fifth of the perturbation and of the step.
     """
     ids = sorted(SHORT.items(), key=lambda item: hv_envs.ENV_IDS[item[0]].target != "actuator")
     extra = ("--base", "active_ftc", "--episode-s", "100")
@@ -366,8 +366,7 @@ def _deep_jobs() -> list[Job]:
             env_kwargs={"reference_acceleration": False},
             backend="jax",
         )  # fmt: skip
-        for env, seeds in [(SPEED_ENV, SEEDS), *((e, (s,)) for s in SEEDS for e in others)]
-        for seed in seeds
+        for env, seed in [*((SPEED_ENV, s) for s in SEEDS), *((e, s) for s in SEEDS for e in others)]
     ]
     round0 = jobs.index(deep_job("ppo", envs[-1], 0)) + 1
     return jobs[:first] + speed + jobs[first:round0] + explore + jobs[round0:]
