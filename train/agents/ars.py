@@ -52,9 +52,9 @@ __all__ = [
     "train",
 ]
 
-#: What an ARS linear policy can act on.
 #: The base laws that read the reference's rate and acceleration (the servos' feedforward).
 REFERENCE_BASES = (*SERVO_BASES, "active_ftc")
+#: What an ARS linear policy can act on.
 BASES = ("lqr_integral", "lqr_dead_reckoning", *REFERENCE_BASES, "none")
 
 #: How cards and leaderboard descriptions name a pure policy with ``innovations=True``.
