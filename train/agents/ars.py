@@ -36,7 +36,7 @@ import numpy as np
 
 import hv_envs
 from baselines.policy import rows_matvec
-from train.agents.residual import SERVO_BASES, DirectLaw, FTCLaw, ResidualAgent, ResidualLaw, ServoLaw
+from train.agents.residual import SERVO_BASES, Law, ResidualAgent, make_law
 from train.agents.training_env import TrainingSampler
 from train.agents.validation import ValidationLog, append_row, first_episodes, validation_score
 from train.eval.provenance import git_revision
@@ -44,11 +44,8 @@ from train.eval.provenance import git_revision
 __all__ = [
     "ARSArgs",
     "BASES",
-    "OBSERVER_FEATURES",
     "LinearResidual",
     "load_policy",
-    "make_law",
-    "observes_dead_reckoning",
     "train",
 ]
 
@@ -56,14 +53,6 @@ __all__ = [
 REFERENCE_BASES = (*SERVO_BASES, "active_ftc")
 #: What an ARS linear policy can act on.
 BASES = ("lqr_integral", "lqr_dead_reckoning", *REFERENCE_BASES, "none")
-
-#: How cards and leaderboard descriptions name a pure policy with ``innovations=True``.
-OBSERVER_FEATURES = "observing the dead reckoning's integral and innovations"
-
-
-def observes_dead_reckoning(config: dict[str, Any]) -> bool:
-    """Whether a run's config (or a card) is a pure policy observing the dead reckoning (:class:`DirectLaw`)."""
-    return not config.get("residual") and bool((config.get("law") or {}).get("innovations"))
 
 
 @dataclass
@@ -146,9 +135,6 @@ def _episode_s(args: ARSArgs) -> float:
     return 100.0 if args.env.startswith("Flexible") else 60.0
 
 
-Law = ResidualLaw | ServoLaw | FTCLaw | DirectLaw
-
-
 def _fly(venv: Any, law: Law, policies: list[LinearResidual], seeds: list[int]) -> tuple[np.ndarray, int]:
     """One episode per row, row ``i`` with policy ``policies[i]`` and seed ``seeds[i]``; (returns, env steps)."""
     n = len(seeds)
@@ -184,25 +170,6 @@ def _statistics(venv: Any, law: Law, seeds: list[int]) -> tuple[np.ndarray, np.n
         count += int(running.sum())
     mean = total / count
     return mean, np.maximum(np.sqrt(np.maximum(total_sq / count - mean**2, 0.0)), 1e-3)
-
-
-def make_law(env: gym.Env, law: dict[str, Any]) -> Law:
-    """The law a policy acts on, from its saved description (``base`` absent: ``lqr_integral``)."""
-    base = law.get("base", "lqr_integral")
-    if base == "none":
-        return DirectLaw(env, innovations=bool(law.get("innovations", False)))
-    if base == "active_ftc":
-        return FTCLaw(env, float(law["ref_bound"]), float(law["input_bound"]))
-    if base in SERVO_BASES:
-        return ServoLaw(env, base, float(law["ref_bound"]), float(law["input_bound"]),
-                        innovations=bool(law.get("innovations", False)))  # fmt: skip
-    return ResidualLaw(
-        env,
-        ref_bound=float(law["ref_bound"]),
-        input_bound=float(law["input_bound"]),
-        innovations=bool(law.get("innovations", False)),
-        dead_reckoning=base == "lqr_dead_reckoning",
-    )
 
 
 def save_policy(path: Path, policy: LinearResidual, law: dict[str, Any]) -> None:

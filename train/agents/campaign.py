@@ -51,6 +51,8 @@ class Job:
     seed: int
     timesteps: int
     residual: bool = False
+    dead_reckoning: bool = False
+    """SB3 runs: observe the dead reckoning's integral and innovations (``--dead-reckoning``)."""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     config: str | None = None
     extra: tuple[str, ...] = ()
@@ -78,6 +80,8 @@ class Job:
         cmd += ["--eval-freq", str(self.eval_freq), "--no-progress-bar"]
         if self.residual:
             cmd.append("--residual")
+        if self.dead_reckoning:
+            cmd.append("--dead-reckoning")
         if self.env_kwargs:
             cmd += ["--env-kwargs", json.dumps(self.env_kwargs)]
         if self.config:
@@ -367,6 +371,37 @@ def _deep_jobs() -> list[Job]:
             backend="jax",
         )  # fmt: skip
         for env, seed in [*((SPEED_ENV, s) for s in SEEDS), *((e, s) for s in SEEDS for e in others)]
+    ]
+    # CrossQ's seed 0 reached a validation score sbx SAC's did not at 1 M (at 2.5-3x its time per step):
+    # seeds 1 and 2, from scratch, to the same budget
+    explore += [
+        Job(
+            f"ablation_v2_crossq_1m_{SHORT[SPEED_ENV]}_s{seed}",
+            "crossq",
+            SPEED_ENV,
+            seed,
+            DEEP_STEPS["sac"],
+            backend="jax",
+        )
+        for seed in SEEDS[1:]
+    ]
+    # no deep agent flew the sensor ids' design scenario and nominal within lqr_integral, where the linear ARS
+    # policies that observe the dead reckoning did: TD3 (the recipe without the reference acceleration, chosen
+    # above) observing the same features, three seeds per sensor id
+    explore += [
+        Job(
+            f"td3_dr_{SHORT[env]}_s{seed}",
+            "td3",
+            env,
+            seed,
+            DEEP_STEPS["td3"],
+            env_kwargs={"reference_acceleration": False},
+            backend="jax",
+            dead_reckoning=True,
+        )  # fmt: skip
+        for seed in SEEDS
+        for env in SHORT
+        if "Sensor" in env
     ]
     round0 = jobs.index(deep_job("ppo", envs[-1], 0)) + 1
     return jobs[:first] + speed + jobs[first:round0] + explore + jobs[round0:]

@@ -44,8 +44,9 @@ class AgentRun:
     obs_var: np.ndarray | None = None
     epsilon: float = 1e-8
     clip_obs: float = 10.0
-    residual: dict[str, float] | None = None
-    """Bounds of a residual agent's :class:`~train.agents.residual.ResidualLaw` (None: the model acts alone)."""
+    law: dict[str, Any] | None = None
+    """What the model acts through (:func:`train.agents.residual.make_law`'s description: a residual's base
+    law and bounds, or the observer of a policy observing the dead reckoning); None: the model acts alone."""
 
 
 @cache
@@ -165,8 +166,11 @@ def read_agent_run(model_path: Path) -> AgentRun:
     for directory in directories:
         config_path = directory / "config.json"
         if config_path.is_file():
+            from train.agents.residual import law_description
+
             config = json.loads(config_path.read_text())
             args = config.get("args", {})
+            law = config.get("law") or law_description(config.get("residual"), False)  # older runs: no "law"
             return AgentRun(
                 model_path,
                 "hv-ftc-bench run",
@@ -174,7 +178,7 @@ def read_agent_run(model_path: Path) -> AgentRun:
                 args.get("env"),
                 dict(config.get("env_kwargs", {})),
                 **_normalization(directories, model_path),
-                residual=config.get("residual"),
+                law=law,
             )
     params = _rl_zoo_params_dir(model_path)
     if params is not None:
@@ -251,7 +255,7 @@ class ZooAgent:
         import stable_baselines3 as sb3
 
         self.run = read_agent_run(Path(model_path))
-        if env is not None and self.run.residual is None:
+        if env is not None and self.run.law is None:
             check_observation_space(self.run, observation_shape(self.run.model_path), env)
         algo = (algo or self.run.algo or _algo_from_zip(self.run.model_path)).lower()
         if algo == "crossq":  # sbx's CrossQ ships as the SB3 SAC zip of its actor (train.agents.sbx_export)
@@ -277,13 +281,15 @@ class ZooAgent:
         self.actor = numpy_actor(self.model) or self.model
         self._recurrent = algo == "recurrent_ppo"
         self._lstm_state: Any = None
-        self._residual = None
-        if self.run.residual is not None:
+        self._law_agent = None
+        if self.run.law is not None:
             if env is None:
-                raise ValueError(f"policy {str(model_path)!r} is a residual agent: its base law needs the env")
-            from train.agents.residual import ResidualAgent, ResidualLaw
+                raise ValueError(
+                    f"policy {str(model_path)!r} acts through a law ({self.run.law}): the law needs the env"
+                )
+            from train.agents.residual import ResidualAgent, make_law
 
-            self._residual = ResidualAgent(self.actor, ResidualLaw(env, **self.run.residual), self.normalize)
+            self._law_agent = ResidualAgent(self.actor, make_law(env, self.run.law), self.normalize)
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         """The run's observation normalization (VecNormalize's, clipped), or the observation as float32."""
@@ -293,8 +299,8 @@ class ZooAgent:
         return np.clip((obs - self._mean) / self._std, -self._clip, self._clip).astype(np.float32)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        if self._residual is not None:
-            return self._residual.predict(observation, episode_start=episode_start, deterministic=deterministic)
+        if self._law_agent is not None:
+            return self._law_agent.predict(observation, episode_start=episode_start, deterministic=deterministic)
         obs = self.normalize(observation)
         if self._recurrent and state is None:  # the evaluator passes no state: keep the LSTM's here
             if episode_start is not None and np.all(episode_start):

@@ -28,6 +28,7 @@ from baselines.active_ftc import ActiveFTC
 from baselines.policy import rows_matvec
 
 __all__ = [
+    "OBSERVER_FEATURES",
     "SERVO_BASES",
     "CriticWarmup",
     "DirectLaw",
@@ -36,11 +37,23 @@ __all__ = [
     "ResidualLaw",
     "ResidualVecEnv",
     "ServoLaw",
+    "law_description",
+    "make_law",
+    "observes_dead_reckoning",
     "zero_last_layer",
 ]
 
 #: The servos a :class:`ServoLaw` can stand on, and whether each integrates dead-reckoned h and V.
 SERVO_BASES = {"lqr_servo": False, "robust_servo": False, "dead_reckoning_servo": True}
+
+#: How cards and leaderboard descriptions name a pure policy with ``innovations=True``.
+OBSERVER_FEATURES = "observing the dead reckoning's integral and innovations"
+
+
+def observes_dead_reckoning(config: dict[str, Any]) -> bool:
+    """Whether a run's config (or a card) is a pure policy observing the dead reckoning (:class:`DirectLaw`)."""
+    return not config.get("residual") and bool((config.get("law") or {}).get("innovations"))
+
 
 #: Integral entries of the agent's observation: ``z / INTEGRAL_OBS_S``.
 INTEGRAL_OBS_S = 10.0
@@ -369,6 +382,47 @@ class DirectLaw:
         if self._observer:
             self._observer.advance(obs, u, 0.0)
         return u.astype(np.float32)
+
+
+Law = ResidualLaw | ServoLaw | FTCLaw | DirectLaw
+
+
+def make_law(env: gym.Env, law: dict[str, Any]) -> Law:
+    """The law a policy acts on, from its saved description (``base`` absent: ``lqr_integral``).
+
+    ``law`` holds ``base`` (``"lqr_integral"``, ``"lqr_dead_reckoning"``, a servo of
+    :data:`SERVO_BASES`, ``"active_ftc"`` or ``"none"``), the residual bounds ``ref_bound`` and
+    ``input_bound`` (not for ``"none"``) and ``innovations``: what an ARS ``policy.npz`` and an
+    SB3 run's ``config.json`` (key ``law``) save.
+    """
+    base = law.get("base", "lqr_integral")
+    if base == "none":
+        return DirectLaw(env, innovations=bool(law.get("innovations", False)))
+    if base == "active_ftc":
+        return FTCLaw(env, float(law["ref_bound"]), float(law["input_bound"]))
+    if base in SERVO_BASES:
+        return ServoLaw(env, base, float(law["ref_bound"]), float(law["input_bound"]),
+                        innovations=bool(law.get("innovations", False)))  # fmt: skip
+    return ResidualLaw(
+        env,
+        ref_bound=float(law["ref_bound"]),
+        input_bound=float(law["input_bound"]),
+        innovations=bool(law.get("innovations", False)),
+        dead_reckoning=base == "lqr_dead_reckoning",
+    )
+
+
+def law_description(residual: dict[str, float] | None, dead_reckoning: bool) -> dict[str, Any] | None:
+    """What the agent acts through (:func:`train.agents.residual.make_law`'s description), None: the env directly.
+
+    A residual on ``lqr_integral`` with the ``residual`` bounds, or (``dead_reckoning``) no base law
+    and the observer's features in the observation.
+    """
+    if residual is not None and dead_reckoning:
+        raise ValueError("residual and dead_reckoning are not allowed together (a residual's law observes itself)")
+    if dead_reckoning:
+        return {"base": "none", "innovations": True}
+    return None if residual is None else {"base": "lqr_integral", **residual}
 
 
 def _vec_env_wrapper() -> type:

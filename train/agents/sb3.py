@@ -1,7 +1,8 @@
 """Train a stable-baselines3 agent on a hv_envs id.
 
     python -m train.agents.sb3 --algo {ppo,sac,td3,crossq,recurrent_ppo} --env <id> [--timesteps N] [--seed S]
-                        [--backend {torch,jax}] [--residual] [--env-kwargs '{"observation": "full"}']
+                        [--backend {torch,jax}] [--residual | --dead-reckoning]
+                        [--env-kwargs '{"observation": "full"}']
                         [--config FILE] [--out DIR] [--resume]
 
 Hyper-parameters come from ``train/hyperparams/<algo>.yml`` (``residual_<algo>.yml`` with
@@ -10,7 +11,10 @@ envs are the batched vector env (``n_envs`` vehicles, vehicle ``i`` seeded ``see
 the :class:`~train.agents.training_env.TrainingDistribution` per vehicle (faults over the design bounds,
 randomized commands); observations (and, for PPO, rewards) are normalized by ``VecNormalize``,
 whose statistics are saved with the model. ``--residual`` puts the agent on top of
-``lqr_integral`` (:mod:`train.agents.residual`). The run directory holds TensorBoard and CSV logs,
+``lqr_integral`` (:mod:`train.agents.residual`); ``--dead-reckoning`` adds an observer's outputs to
+the agent's observation, no control law (:class:`~train.agents.residual.DirectLaw`: the
+dead-reckoned error integral and the h, V innovations, which make a sensor gain observable to a
+memoryless policy; the ``config.json`` key ``law`` says so). The run directory holds TensorBoard and CSV logs,
 periodic checkpoints, ``validation.csv`` and ``best/`` (the lowest validation score,
 :mod:`train.agents.validation`), the final ``model.zip``, ``obs_normalization.json``,
 ``vecnormalize.pkl`` and ``config.json`` (the resolved arguments, hyper-parameters, package
@@ -86,6 +90,8 @@ class TrainArgs:
     """Training envs: "batched" (the vector env) or "dummy" (a DummyVecEnv of single envs)."""
     residual: bool = False
     """Train a residual agent on top of lqr_integral (train.agents.residual; bounds: the file's ``residual`` key)."""
+    dead_reckoning: bool = False
+    """Observe the dead reckoning's integral and innovations (train.agents.residual.DirectLaw); not with residual."""
     backend: str = "torch"
     """"torch" (stable-baselines3) or "jax" (sbx: sac, td3, crossq; the actor ships as an SB3 zip)."""
     hyperparams: dict[str, Any] = field(default_factory=dict)
@@ -281,8 +287,11 @@ def _save_run(model: Any, directory: Path) -> None:
         write_obs_normalization(vn, directory / "obs_normalization.json")
 
 
-def make_batched_act(model: Any, env_id: str, env_kwargs: dict[str, Any], residual: dict[str, float] | None) -> Any:
-    """The trained policy as a batched ``act(obs, starts)`` on the env's observation (train.agents.validation)."""
+def make_batched_act(model: Any, env_id: str, env_kwargs: dict[str, Any], law: dict[str, Any] | None) -> Any:
+    """The trained policy as a batched ``act(obs, starts)`` on the env's observation (train.agents.validation).
+
+    ``law``: :func:`train.agents.residual.law_description`'s, or None.
+    """
     from stable_baselines3.common.vec_env import VecNormalize
 
     from train.agents.sbx_export import is_sbx
@@ -293,12 +302,13 @@ def make_batched_act(model: Any, env_id: str, env_kwargs: dict[str, Any], residu
         from train.agents.inference import numpy_actor
         from train.agents.sbx_export import to_sb3
 
-        actor = numpy_actor(to_sb3(model))
-        return lambda obs, starts: actor.predict(normalize(obs), deterministic=True)[0]
-    if residual is not None:
-        from train.agents.residual import ResidualAgent, ResidualLaw
+        model = numpy_actor(to_sb3(model))
+        if law is None:
+            return lambda obs, starts: model.predict(normalize(obs), deterministic=True)[0]
+    if law is not None:
+        from train.agents.residual import ResidualAgent, make_law
 
-        agent = ResidualAgent(model, ResidualLaw(gym.make(env_id, **env_kwargs), **residual), normalize)
+        agent = ResidualAgent(model, make_law(gym.make(env_id, **env_kwargs), law), normalize)
         return lambda obs, starts: agent.predict(obs, episode_start=starts)[0]
     recurrent = {"state": None}
 
@@ -387,6 +397,9 @@ def train(args: TrainArgs) -> Path:
     residual_hp = hp.pop("residual", None)
     residual = {"ref_bound": 1.0, "input_bound": 0.2, **(residual_hp or {})} if args.residual else None
     warmup = int(residual.pop("critic_warmup_steps", 0)) if residual is not None else 0
+    from train.agents.residual import law_description
+
+    law = law_description(residual, args.dead_reckoning)
     env_kwargs = {**default_env_kwargs(args.env), **hp.pop("env_kwargs", {}), **args.env_kwargs}
     policy = hp.pop("policy", "MlpPolicy")
     algo_kwargs = {k: parse_hyperparameter(v) for k, v in hp.items()}
@@ -398,7 +411,7 @@ def train(args: TrainArgs) -> Path:
 
         n_act = 4 if residual is not None else 2
         algo_kwargs["action_noise"] = NormalActionNoise(np.zeros(n_act), noise_std * np.ones(n_act))
-    kind = f"{args.algo}_residual" if residual is not None else args.algo
+    kind = args.algo + ("_residual" if residual is not None else "_dr" if args.dead_reckoning else "")
     out = Path(args.out or Path("runs") / "sb3" / f"{kind}_{args.env}_s{args.seed}")
     out.mkdir(parents=True, exist_ok=True)
 
@@ -407,10 +420,10 @@ def train(args: TrainArgs) -> Path:
     if args.vec_env not in VEC_ENVS:
         raise ValueError(f"vec_env={args.vec_env!r} is not allowed; allowed: {VEC_ENVS}")
     venv = make_vec_env(args.env, n_envs, args.seed, env_kwargs, wrappers, batched=args.vec_env == "batched")
-    if residual is not None:
-        from train.agents.residual import ResidualLaw, ResidualVecEnv
+    if law is not None:
+        from train.agents.residual import ResidualVecEnv, make_law
 
-        venv = ResidualVecEnv(venv, ResidualLaw(gym.make(args.env, **env_kwargs), **residual))
+        venv = ResidualVecEnv(venv, make_law(gym.make(args.env, **env_kwargs), law))
     normalize_kwargs = normalize if isinstance(normalize, dict) else ({} if normalize else None)
     checkpoints = sorted(out.glob("checkpoints/model_*_steps.zip"), key=lambda p: int(p.stem.split("_")[-2]))
     cls = _algorithm(args.algo, args.backend)
@@ -467,7 +480,7 @@ def train(args: TrainArgs) -> Path:
         validation = ValidationCallback(
             args.env,
             env_kwargs,
-            lambda m: make_batched_act(m, args.env, env_kwargs, residual),
+            lambda m: make_batched_act(m, args.env, env_kwargs, law),
             out,
             args.eval_freq,
             lambda directory: _save_run(model, directory),
@@ -479,6 +492,7 @@ def train(args: TrainArgs) -> Path:
         "n_timesteps": n_timesteps,
         "env_kwargs": env_kwargs,
         "residual": residual,
+        "law": law,
         "critic_warmup_steps": warmup,
         "backend": args.backend,
         "package_version": hv_envs.__version__,
@@ -613,6 +627,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="train a residual agent on top of lqr_integral (train.agents.residual; needs observation='full')",
     )
+    parser.add_argument(
+        "--dead-reckoning",
+        action="store_true",
+        help="observe the dead reckoning's error integral and h, V innovations, no base law "
+        "(train.agents.residual.DirectLaw; needs observation='full'; not with --residual)",
+    )
     return parser
 
 
@@ -634,6 +654,7 @@ def main(argv: list[str] | None = None) -> None:
             a.progress_bar,
             a.vec_env,
             a.residual,
+            a.dead_reckoning,
             a.backend,
             a.hyperparams,
         )

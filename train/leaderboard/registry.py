@@ -426,7 +426,7 @@ def _ars_spec(name: str) -> PolicySpec:
     if not path.is_file() or not path.with_name("config.json").is_file():
         raise ValueError(f"policy {name!r}: no such ARS policy file with a config.json beside it")
     config = json.loads(path.with_name("config.json").read_text())
-    from train.agents.ars import OBSERVER_FEATURES, observes_dead_reckoning
+    from train.agents.residual import OBSERVER_FEATURES, observes_dead_reckoning
 
     env_id = config["args"]["env"]
     base = (config.get("law") or {}).get("base", "lqr_integral")

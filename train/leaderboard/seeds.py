@@ -273,7 +273,7 @@ def ship(runs: list[Path], name: str, workers: int = 1) -> Path:
     residual = config.get("residual")
     base = (config.get("law") or {}).get("base", "lqr_integral")
     kind = f"residual {algo.upper()} on {base}" if residual else algo.upper()
-    from train.agents.ars import OBSERVER_FEATURES, observes_dead_reckoning
+    from train.agents.residual import OBSERVER_FEATURES, observes_dead_reckoning
 
     kind += f" {OBSERVER_FEATURES}" if observes_dead_reckoning(config) else ""
     training = config.get("method") or "reward 'tracking'"
@@ -327,7 +327,7 @@ def _pure_ars(card: dict[str, Any]) -> bool:
 
 
 def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
-    from train.agents.ars import observes_dead_reckoning
+    from train.agents.residual import observes_dead_reckoning
 
     s = card["summary"]
     lqr, best = s["lqr_integral"], s.get("best_classical")
@@ -402,9 +402,13 @@ def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
 
 def _cell(config: dict[str, Any]) -> tuple[str, str, str]:
     """(reward, observation/action, algorithm) of a run, for the ablation table."""
+    from train.agents.residual import observes_dead_reckoning
+
     kw = config["env_kwargs"]
     rates = "rates" if kw.get("reference_rate") or kw.get("output_rates") else "no rates"
     action = ", incremental" if kw.get("action_mode") == "incremental" else ""
+    action += ", reference acceleration" if kw.get("reference_acceleration") else ""
+    action += ", dead reckoning" if observes_dead_reckoning(config) else ""
     algo = config["args"]["algo"] + (" residual" if config.get("residual") else "")
     if config["args"]["algo"] == "ars":
         a = config["args"]

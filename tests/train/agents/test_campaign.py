@@ -79,3 +79,40 @@ def test_crossq_trains_on_from_its_speed_run_to_the_sac_budget():
     assert (first.algo, first.timesteps) == ("crossq", campaign.SPEED_STEPS)
     assert (longer.algo, longer.backend, longer.timesteps) == ("crossq", "jax", DEEP_STEPS["sac"])
     assert [j.name for j in JOBS].index(first.name) < [j.name for j in JOBS].index(longer.name)
+
+
+def test_crossq_has_seeds_one_and_two_from_scratch_at_the_same_budget():
+    by_name = {j.name: j for j in JOBS}
+    seed0 = by_name[f"ablation_v2_crossq_1m_{SHORT[campaign.SPEED_ENV]}_s0"]
+    for seed in SEEDS[1:]:
+        job = by_name[f"ablation_v2_crossq_1m_{SHORT[campaign.SPEED_ENV]}_s{seed}"]
+        assert job.start_from is None and job.seed == seed
+        assert (job.algo, job.env, job.backend, job.timesteps, job.hyperparams) == (
+            seed0.algo,
+            seed0.env,
+            seed0.backend,
+            seed0.timesteps,
+            seed0.hyperparams,
+        )
+
+
+def test_the_dead_reckoning_td3_is_the_noacc_recipe_observing_the_observer_on_the_sensor_ids():
+    by_name = {j.name: j for j in JOBS}
+    for env, seed in itertools.product(SHORT, SEEDS):
+        name = f"td3_dr_{SHORT[env]}_s{seed}"
+        if "Sensor" not in env:
+            assert name not in by_name
+            continue
+        job, recipe = by_name[name], by_name[f"ablation_v2_td3_noacc_{SHORT[env]}_s{seed}"]
+        cmd = job.command(campaign.ROOT)
+        assert "--dead-reckoning" in cmd and "--dead-reckoning" not in recipe.command(campaign.ROOT)
+        assert cmd[:2] == recipe.command(campaign.ROOT)[:2]
+        assert (job.algo, job.env, job.seed, job.timesteps, job.backend, job.env_kwargs, job.hyperparams) == (
+            recipe.algo,
+            recipe.env,
+            recipe.seed,
+            recipe.timesteps,
+            recipe.backend,
+            recipe.env_kwargs,
+            recipe.hyperparams,
+        )

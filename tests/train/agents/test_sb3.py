@@ -352,3 +352,29 @@ def test_sb3_cli_help_prog_and_progress_bar_pair(capsys):
 def test_training_prints_the_tensorboard_directory(our_run):
     assert f"TensorBoard log directory: {our_run / 'logs'}" in (our_run.parent / "stdout.txt").read_text()
     assert list((our_run / "logs").glob("events.out.tfevents.*"))
+
+
+@pytest.mark.parametrize("backend", ["torch", "jax"])
+def test_a_dead_reckoning_agent_observes_the_observer_and_ships_it(tmp_path, monkeypatch, backend):
+    from train.agents.residual import DirectLaw
+
+    if backend == "jax":
+        pytest.importorskip("sbx")
+    _tiny_off_policy(monkeypatch)
+    out = train(small(tmp_path, "td3", backend=backend, dead_reckoning=True))
+    config = json.loads((out / "config.json").read_text())
+    assert config["law"] == {"base": "none", "innovations": True} and config["residual"] is None
+    env = gym.make("HypersonicSensorFault-v0", **config["env_kwargs"])
+    agent = ZooAgent(out / "best" / "model.zip", "td3", env=env)
+    law = DirectLaw(env, innovations=True)
+    assert agent.model.observation_space.shape == (law.n_obs,) == (env.observation_space.shape[0] + 4,)
+    obs = np.stack([env.reset(seed=s)[0] for s in range(3)])
+    law.reset(3)
+    seen = agent.normalize(law.observe(obs))
+    expected = np.clip(agent.model.predict(seen, deterministic=True)[0], -1.0, 1.0)
+    np.testing.assert_allclose(agent.predict(obs, episode_start=np.ones(3, bool))[0], expected, atol=1e-5)
+
+
+def test_a_residual_cannot_also_observe_the_dead_reckoning():
+    with pytest.raises(ValueError, match="residual and dead_reckoning are not allowed together"):
+        train(TrainArgs(algo="ppo", residual=True, dead_reckoning=True))
