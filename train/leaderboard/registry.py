@@ -445,7 +445,7 @@ def _sb3_spec(name: str) -> PolicySpec:
     import gymnasium as gym
 
     env = gym.make(run.env_id, **run.env_kwargs)
-    if run.residual is None:  # a residual agent observes the env's observation plus its law's integral
+    if run.law is None:  # an agent acting through a law observes the env's observation plus the law's features
         check_observation_space(run, observation_shape(run.model_path), env)  # fail before any episode flies
     return PolicySpec(
         name,
@@ -546,9 +546,10 @@ def _model_file(name: str) -> Path:
     return directory / "policy.npz" if (directory / "policy.npz").is_file() else directory / "model.zip"
 
 
-def _is_residual(model: Path) -> bool:
-    config = model.with_name("config.json")
-    return model.suffix == ".npz" or (config.is_file() and bool(json.loads(config.read_text()).get("residual")))
+def _acts_through_law(model: Path) -> bool:
+    """Whether the model acts through a law of :mod:`train.agents.residual` (a residual's, or an observer's)."""
+    config = json.loads(model.with_name("config.json").read_text()) if model.with_name("config.json").is_file() else {}
+    return model.suffix == ".npz" or bool(config.get("residual") or config.get("law"))
 
 
 def _sources(module: str, roots: tuple[Path, ...] = PROJECT_ROOTS) -> list[bytes]:
@@ -585,7 +586,7 @@ def policy_content_hash(name: str) -> str:
     if name.startswith("zoo/") or name.endswith((".zip", ".npz")):
         model = _model_file(name)
         extra = [model.with_name(f) for f in ("obs_normalization.json", "card.json", "config.json")]
-        code = [*_sources("train.agents.residual"), *_shipped_designs()] if _is_residual(model) else []  # its base law
+        code = [*_sources("train.agents.residual"), *_shipped_designs()] if _acts_through_law(model) else []
         return digest(model.read_bytes(), kwargs, versions, *(p.read_bytes() for p in extra if p.is_file()), *code)
     module = _user_module(name)
     own_dir = Path(module.__file__).resolve().parent

@@ -60,12 +60,12 @@ def test_the_distilled_agent_flies_through_the_zoo_loader_and_carries_its_lstm_s
         obs, _, terminated, _, _ = env.step(action)
         start = False
         assert not terminated
-    memory = agent._residual._memory
+    memory = agent._law_agent._memory
     assert memory is not None and np.abs(memory[0]).max() > 0.0
     agent.predict(obs, episode_start=np.array([True]))
     fresh = ZooAgent(tiny_run / "model.zip", env=env)
     fresh.predict(obs, episode_start=np.array([True]))
-    np.testing.assert_array_equal(agent._residual._memory[0], fresh._residual._memory[0])  # a start resets it
+    np.testing.assert_array_equal(agent._law_agent._memory[0], fresh._law_agent._memory[0])  # a start resets it
 
 
 def test_distill_refuses_an_actuator_id():
