@@ -108,13 +108,64 @@ def classical_on(jobs: list[Job], env_id: str, track: str | None, workers: int =
     return {name: [r for r in records if r["policy"] == name] for name in names}
 
 
+def _within(fault: Any, trained: Any) -> bool:
+    """Whether the training's fault ``trained`` draws every size of ``fault``, from t = 0, constant, permanent."""
+    same = ("target", "channel", "kind", "about", "variation", "onset_s", "onset_range_s", "ramp_s", "duration_s")
+    if any(getattr(fault, name) != getattr(trained, name) for name in same):
+        return False
+    if fault.bounds is None and fault.magnitude is None:  # frozen, stuck: no size
+        return trained.bounds is None and trained.magnitude is None
+    lo, hi = fault.bounds or (fault.magnitude, fault.magnitude)
+    t_lo, t_hi = trained.bounds or (trained.magnitude, trained.magnitude)
+    return t_lo <= lo and hi <= t_hi
+
+
 def _covered(scenario: str, env_id: str) -> bool:
-    """Whether the training distribution covers a held-out scenario's faults (gain faults of the id's target)."""
+    """Whether the training distribution of ``env_id`` contains a scenario's faults.
+
+    Covered: one of the training's fault sets (:data:`train.agents.training_env.TRAINING_FAULTS`)
+    has the scenario's faults, channel by channel, with the same kind, reference point
+    (``about``), onset and evolution, and draws every size the scenario draws. A gain about zero
+    (the whole signal) is not one about trim (the deviation from trim), though both are gains.
+    """
+    from hv_envs.faults import SCENARIOS
+    from train.agents.training_env import TRAINING_FAULTS
+
+    faults = sorted(SCENARIOS[scenario].faults, key=lambda f: (f.target, f.channel, f.kind))
+    for trained in TRAINING_FAULTS[hv_envs.ENV_IDS[env_id].target]:
+        trained = sorted(trained, key=lambda f: (f.target, f.channel, f.kind))
+        if faults and len(faults) == len(trained) and all(map(_within, faults, trained)):
+            return True
+    return False
+
+
+def recount_coverage(name: str) -> Path:
+    """Re-derive a shipped card's "held-out, covered by training" entries under :func:`_covered`'s rule.
+
+    A card keeps per-seed family means, not scenario means, so its entries can be re-derived only
+    where the rule leaves no held-out scenario of the card's suite covered (then they are NaN);
+    otherwise the seeds must be flown again (``ship``). Its ratios, IQM and the classical
+    policies' entries follow with :func:`refresh_comparisons` (``compare --coverage`` runs both).
+
+    Raises
+    ------
+    ValueError
+        If some held-out scenario of the card's suite is covered: its entries need the seeds' records.
+    """
     from hv_envs.faults import SCENARIOS
 
-    target = hv_envs.ENV_IDS[env_id].target
-    faults = SCENARIOS[scenario].faults
-    return bool(faults) and all(f.kind == "gain" and f.target == target for f in faults)
+    card = json.loads((ZOO_DIR / name / "card.json").read_text())
+    env_id = card["env_id"]
+    flown = {j.scenario for j in build_jobs(SUITES["default"], [policy_spec(f"zoo/{name}")])}
+    held_out = sorted(sc for sc in flown if SCENARIOS[sc].family == "held_out")
+    covered = [sc for sc in held_out if _covered(sc, env_id)]
+    if covered:
+        raise ValueError(f"card {name!r}: the held-out scenarios {covered} are covered; re-ship it from its runs")
+    for seed in card["summary"]["seeds"].values():
+        seed["held_out_covered"] = float("nan")
+    path = ZOO_DIR / name / "card.json"
+    path.write_text(json.dumps(card, indent=2, sort_keys=True, default=str))
+    return path
 
 
 def _summary(records: list[dict[str, Any]], env_id: str) -> dict[str, float]:
@@ -508,6 +559,7 @@ def main(argv: list[str] | None = None) -> None:
     c = sub.add_parser("card", help="rewrite a shipped agent's README.md from its card.json")
     c.add_argument("name")
     f = sub.add_parser("compare", help="re-take a shipped card's ratios (lqr_integral, best classical) and its README")
+    f.add_argument("--coverage", action="store_true", help="re-derive its held-out coverage first (recount_coverage)")
     f.add_argument("names", nargs="+", help="zoo agent names (train/zoo/<name>)")
     f.add_argument("--workers", type=int, default=1)
     a = parser.parse_args(argv)
@@ -517,6 +569,8 @@ def main(argv: list[str] | None = None) -> None:
     if a.command == "compare":
         flown: dict[tuple, Any] = {}
         for name in a.names:
+            if a.coverage:
+                recount_coverage(name)
             print(refresh_comparisons(name, a.workers, flown), rewrite_card(name))
         return
     if a.command == "summary":

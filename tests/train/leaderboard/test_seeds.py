@@ -116,7 +116,27 @@ def test_report_compares_every_seed_and_their_iqm_with_lqr_integral_and_the_best
     assert out["ratio_shipped"]["nominal"] == pytest.approx(2.0)
     assert out["iqm"]["design_scenario"] == pytest.approx(np.mean([2.0, 4.0, 8.0]))
     assert out["ratio_iqm"]["score"] == pytest.approx(np.mean([1.0, 2.0, 4.0]))
-    assert out["ratio_iqm"]["held_out_covered"] == pytest.approx(np.mean([1.0, 2.0, 4.0]))
+    assert np.isnan(out["ratio_iqm"]["held_out_covered"])  # actuator_gain_easy scales the whole input: not trained
+
+
+def test_coverage_is_the_training_faults_own_kind_reference_point_and_sizes(monkeypatch):
+    from hv_envs.faults import SCENARIOS, FaultSpec
+    from train.leaderboard import seeds
+
+    rigid_actuator, rigid_sensor = "HypersonicActuatorFault-v0", "HypersonicSensorFault-v0"
+    assert seeds._covered("seed001_actuator_gain", rigid_actuator)  # the training's own faults
+    assert seeds._covered("seed000_sensor_gain", rigid_sensor) and seeds._covered("seed001_sensor_gain", rigid_sensor)
+    assert not seeds._covered("nominal", rigid_actuator)  # no fault: nothing to cover
+    assert not seeds._covered("seed001_actuator_gain", rigid_sensor)  # another target's training
+    # the held-out gain tiers scale the whole input (about zero); training scales its deviation from trim
+    assert SCENARIOS["actuator_gain_hard"].faults[0].about == "zero"
+    assert not any(seeds._covered(s, rigid_actuator) for s in ("actuator_gain_easy", "midflight_actuator_loss"))
+    trim = FaultSpec("actuator", "all", "gain", bounds=(0.7, 0.74))
+    assert seeds._within(trim, FaultSpec("actuator", "all", "gain", bounds=(0.6, 1.0)))
+    assert not seeds._within(trim, FaultSpec("actuator", "all", "gain", bounds=(0.72, 1.0)))  # sizes outside
+    assert not seeds._within(FaultSpec("actuator", "all", "gain", bounds=(0.7, 0.74), onset_s=5.0),
+                             FaultSpec("actuator", "all", "gain", bounds=(0.6, 1.0)))  # fmt: skip
+    assert not any(seeds._covered(s, e) for s, sc in SCENARIOS.items() if sc.family == "held_out" for e in SHORT)
 
 
 def test_validation_sets_hold_validation_scenarios_only():
@@ -140,3 +160,26 @@ def test_campaign_runs_get_one_numba_and_one_openmp_thread_unless_the_user_set_t
     name, code, _ = campaign._run_one(JOBS[0], tmp_path)
     assert (name, code) == (JOBS[0].name, 0)
     assert seen[0]["NUMBA_NUM_THREADS"] == "1" and seen[0]["OMP_NUM_THREADS"] == "2"
+
+
+def test_recount_coverage_clears_what_no_training_covers_and_refuses_what_needs_the_records(tmp_path, monkeypatch):
+    import shutil
+
+    from train import ZOO_DIR
+    from train.leaderboard import seeds
+
+    shutil.copytree(ZOO_DIR / "td3_rigid_actuator", tmp_path / "agent")
+    card_path = tmp_path / "agent" / "card.json"
+    card = json.loads(card_path.read_text())
+    for seed in card["summary"]["seeds"].values():
+        seed["held_out_covered"] = 1.0  # as the cards counted the gain tiers before
+    card_path.write_text(json.dumps(card))
+    spec = seeds.policy_spec("zoo/td3_rigid_actuator")
+    monkeypatch.setattr(seeds, "ZOO_DIR", tmp_path)
+    monkeypatch.setattr(seeds, "policy_spec", lambda name: spec)
+    seeds.recount_coverage("agent")
+    recounted = json.loads(card_path.read_text())["summary"]["seeds"].values()
+    assert all(np.isnan(s["held_out_covered"]) and s["nominal"] > 0 for s in recounted)
+    monkeypatch.setattr(seeds, "_covered", lambda scenario, env_id: scenario == "actuator_gain_easy")
+    with pytest.raises(ValueError, match=r"\['actuator_gain_easy'\] are covered; re-ship"):
+        seeds.recount_coverage("agent")
