@@ -244,6 +244,8 @@ def _off_policy_jobs() -> list[Job]:
     return jobs + [Job(f"ablation_{algo}_1m_rigid_actuator_s0", algo, env, 0, 1_000_000) for algo in ("td3", "sac")]
 
 
+#: The training distribution's wrapper, as the recipe files name it (``env_wrapper``).
+TRAINING_WRAPPER = "train.agents.training_env.TrainingDistribution"
 #: The second generation of deep agents (observing the reference's acceleration, env_kwargs.yml):
 #: SAC and TD3 for 1 M env steps (the budget of the published SAC flight controllers), trained by
 #: sbx (the JAX edition of SB3, same recipe, faster updates; the actor ships as an SB3 zip); PPO for
@@ -402,6 +404,24 @@ def _deep_jobs() -> list[Job]:
         for seed in SEEDS
         for env in SHORT
         if "Sensor" in env
+    ]
+    # TD3 on the rigid ids departs in the 500 s seed000_sensor_gain at 163-421 s, after training on 60 s episodes;
+    # the flexible ids train on 100 s and TD3 flies that scenario there: the rigid ids with the flexible length
+    explore += [
+        Job(
+            f"ablation_v2_td3_noacc_episode100_{SHORT[env]}_s{seed}",
+            "td3",
+            env,
+            seed,
+            DEEP_STEPS["td3"],
+            env_kwargs={"reference_acceleration": False},
+            backend="jax",
+            hyperparams={
+                "env_wrapper": [{TRAINING_WRAPPER: {"target": hv_envs.ENV_IDS[env].target, "episode_s": 100.0}}]
+            },
+        )  # fmt: skip
+        for env in ("HypersonicSensorFault-v0", SPEED_ENV)
+        for seed in SEEDS
     ]
     round0 = jobs.index(deep_job("ppo", envs[-1], 0)) + 1
     return jobs[:first] + speed + jobs[first:round0] + explore + jobs[round0:]

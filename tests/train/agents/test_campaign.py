@@ -116,3 +116,29 @@ def test_the_dead_reckoning_td3_is_the_noacc_recipe_observing_the_observer_on_th
             recipe.env_kwargs,
             recipe.hyperparams,
         )
+
+
+def test_the_episode_length_ablation_differs_from_the_noacc_recipe_only_by_the_training_episode():
+    by_name = {j.name: j for j in JOBS}
+    for env, seed in itertools.product(("HypersonicSensorFault-v0", "HypersonicActuatorFault-v0"), SEEDS):
+        job, recipe = (
+            by_name[f"ablation_v2_td3_noacc_episode100_{SHORT[env]}_s{seed}"],
+            by_name[f"ablation_v2_td3_noacc_{SHORT[env]}_s{seed}"],
+        )
+        (wrapper,) = job.hyperparams["env_wrapper"]
+        assert wrapper[campaign.TRAINING_WRAPPER]["episode_s"] == 100.0
+        target = "sensor" if "Sensor" in env else "actuator"
+        assert wrapper[campaign.TRAINING_WRAPPER]["target"] == target
+        assert (job.algo, job.env, job.seed, job.timesteps, job.backend, job.env_kwargs) == (
+            recipe.algo,
+            recipe.env,
+            recipe.seed,
+            recipe.timesteps,
+            recipe.backend,
+            recipe.env_kwargs,
+        )
+        # the recipe file's wrapper for the id is the same but for the length (60 s on the rigid ids)
+        from train.agents.sb3 import TrainArgs, load_hyperparams
+
+        (base,) = load_hyperparams(TrainArgs(algo="td3", env=env))["env_wrapper"]
+        assert base[campaign.TRAINING_WRAPPER] == {"target": target, "episode_s": 60.0}
