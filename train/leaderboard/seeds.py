@@ -377,6 +377,16 @@ def _pure_ars(card: dict[str, Any]) -> bool:
     return card["algo"] == "ars" and not card["residual"]
 
 
+def _algorithm_source(name: str, card: dict[str, Any]) -> str:
+    """Who trained the agent: ARS, sb3-contrib, stable-baselines3, or sbx (its run's ``backend``)."""
+    if card["algo"] in _ALGO_SOURCE:
+        return _ALGO_SOURCE[card["algo"]]
+    config = ZOO_DIR / name / "config.json"
+    if config.is_file() and json.loads(config.read_text()).get("backend") == "jax":
+        return f"{card['algo']} (sbx, SB3's JAX edition; the actor ships as an SB3 zip)"
+    return f"{card['algo']} (stable-baselines3)"
+
+
 def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
     from train.agents.residual import observes_dead_reckoning
 
@@ -388,7 +398,7 @@ def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
         "",
         card["description"] + ".",
         "",
-        f"- algorithm: {_ALGO_SOURCE.get(card['algo'], card['algo'] + ' (stable-baselines3)')}"
+        f"- algorithm: {_algorithm_source(name, card)}"
         + (f", residual law {card['residual']}" if card["residual"] else "")
         + (", no base law (M = 0 holds trim; the env's own observation scaling)" if _pure_ars(card) else "")
         + (_OBSERVER if observes_dead_reckoning(card) else ""),

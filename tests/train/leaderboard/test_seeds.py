@@ -183,3 +183,15 @@ def test_recount_coverage_clears_what_no_training_covers_and_refuses_what_needs_
     monkeypatch.setattr(seeds, "_covered", lambda scenario, env_id: scenario == "actuator_gain_easy")
     with pytest.raises(ValueError, match=r"\['actuator_gain_easy'\] are covered; re-ship"):
         seeds.recount_coverage("agent")
+
+
+def test_a_card_names_the_library_that_trained_its_agent(tmp_path, monkeypatch):
+    from train.leaderboard import seeds
+
+    monkeypatch.setattr(seeds, "ZOO_DIR", tmp_path)
+    for name, backend in (("by_sbx", "jax"), ("by_sb3", "torch")):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "config.json").write_text(json.dumps({"backend": backend}))
+    assert "sbx" in seeds._algorithm_source("by_sbx", {"algo": "td3"})
+    assert seeds._algorithm_source("by_sb3", {"algo": "sac"}) == "sac (stable-baselines3)"
+    assert seeds._algorithm_source("by_sb3", {"algo": "ars"}).startswith("Augmented Random Search")
