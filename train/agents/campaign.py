@@ -423,6 +423,22 @@ def _deep_jobs() -> list[Job]:
         for env in ("HypersonicSensorFault-v0", SPEED_ENV)
         for seed in SEEDS
     ]
+    # both the observer's features and the 100 s episodes lowered the rigid sensor id's validation: together
+    sensor = "HypersonicSensorFault-v0"
+    explore += [
+        Job(
+            f"td3_dr_episode100_{SHORT[sensor]}_s{seed}",
+            "td3",
+            sensor,
+            seed,
+            DEEP_STEPS["td3"],
+            env_kwargs={"reference_acceleration": False},
+            backend="jax",
+            dead_reckoning=True,
+            hyperparams={"env_wrapper": [{TRAINING_WRAPPER: {"target": "sensor", "episode_s": 100.0}}]},
+        )  # fmt: skip
+        for seed in SEEDS
+    ]
     round0 = jobs.index(deep_job("ppo", envs[-1], 0)) + 1
     return jobs[:first] + speed + jobs[first:round0] + explore + jobs[round0:]
 

@@ -142,3 +142,22 @@ def test_the_episode_length_ablation_differs_from_the_noacc_recipe_only_by_the_t
 
         (base,) = load_hyperparams(TrainArgs(algo="td3", env=env))["env_wrapper"]
         assert base[campaign.TRAINING_WRAPPER] == {"target": target, "episode_s": 60.0}
+
+
+def test_the_dead_reckoning_td3_with_100_s_episodes_is_the_two_changes_together():
+    by_name = {j.name: j for j in JOBS}
+    for seed in SEEDS:
+        both = by_name[f"td3_dr_episode100_rigid_sensor_s{seed}"]
+        observer, longer = (
+            by_name[f"td3_dr_rigid_sensor_s{seed}"],
+            by_name[f"ablation_v2_td3_noacc_episode100_rigid_sensor_s{seed}"],
+        )
+        assert both.dead_reckoning and both.hyperparams == longer.hyperparams
+        assert (both.algo, both.env, both.seed, both.timesteps, both.backend, both.env_kwargs) == (
+            observer.algo,
+            observer.env,
+            observer.seed,
+            observer.timesteps,
+            observer.backend,
+            observer.env_kwargs,
+        )
