@@ -405,8 +405,8 @@ def _deep_jobs() -> list[Job]:
         for env in SHORT
         if "Sensor" in env
     ]
-    # TD3 on the rigid ids departs in the 500 s seed000_sensor_gain at 163-421 s, after training on 60 s episodes;
-    # the flexible ids train on 100 s and TD3 flies that scenario there: the rigid ids with the flexible length
+    # TD3 on the rigid ids departs in the 500 s seed000_sensor_gain at 163-421 s, after training on 60 s episodes:
+    # the rigid ids with the flexible recipe's length (which also fixed the rigid ARS residual's recipe)
     explore += [
         Job(
             f"ablation_v2_td3_noacc_episode100_{SHORT[env]}_s{seed}",
