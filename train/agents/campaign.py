@@ -281,6 +281,18 @@ def deep_job(algo: str, env: str, seed: int) -> Job:
     return Job(f"{algo}_v2_{SHORT[env]}_s{seed}", algo, env, seed, DEEP_STEPS[algo], backend=DEEP_BACKEND[algo])
 
 
+def td3_noacc_job(name: str, env: str, seed: int, **variant: Any) -> Job:
+    """The TD3 recipe by sbx without the reference acceleration (``variant``: further :class:`Job` fields)."""
+    no_acc = {"reference_acceleration": False}
+    return Job(name, "td3", env, seed, DEEP_STEPS["td3"], env_kwargs=no_acc, backend="jax", **variant)
+
+
+def training_episodes(env: str, seconds: float) -> dict[str, Any]:
+    """Hyper-parameters that set ``env``'s training episodes to ``seconds`` (the recipe's own distribution)."""
+    target = hv_envs.ENV_IDS[env].target
+    return {"env_wrapper": [{TRAINING_WRAPPER: {"target": target, "episode_s": seconds}}]}
+
+
 def _deep_jobs() -> list[Job]:
     """SAC, TD3 and PPO, three seeds on every id; seed by seed, so that every id gets a first seed early.
 
@@ -363,15 +375,7 @@ def _deep_jobs() -> list[Job]:
     # (the reference's acceleration, which the first generation lacked) against the backend, three seeds; on
     # the rigid actuator id first, then (chosen there on validation) on the other ids, seed by seed
     explore += [
-        Job(
-            f"ablation_v2_td3_noacc_{SHORT[env]}_s{seed}",
-            "td3",
-            env,
-            seed,
-            DEEP_STEPS["td3"],
-            env_kwargs={"reference_acceleration": False},
-            backend="jax",
-        )  # fmt: skip
+        td3_noacc_job(f"ablation_v2_td3_noacc_{SHORT[env]}_s{seed}", env, seed)
         for env, seed in [*((SPEED_ENV, s) for s in SEEDS), *((e, s) for s in SEEDS for e in others)]
     ]
     # CrossQ's seed 0 reached a validation score sbx SAC's did not at 1 M (at 2.5-3x its time per step):
@@ -391,16 +395,7 @@ def _deep_jobs() -> list[Job]:
     # policies that observe the dead reckoning did: TD3 (the recipe without the reference acceleration, chosen
     # above) observing the same features, three seeds per sensor id
     explore += [
-        Job(
-            f"td3_dr_{SHORT[env]}_s{seed}",
-            "td3",
-            env,
-            seed,
-            DEEP_STEPS["td3"],
-            env_kwargs={"reference_acceleration": False},
-            backend="jax",
-            dead_reckoning=True,
-        )  # fmt: skip
+        td3_noacc_job(f"td3_dr_{SHORT[env]}_s{seed}", env, seed, dead_reckoning=True)
         for seed in SEEDS
         for env in SHORT
         if "Sensor" in env
@@ -408,35 +403,25 @@ def _deep_jobs() -> list[Job]:
     # TD3 on the rigid ids departs in the 500 s seed000_sensor_gain at 163-421 s, after training on 60 s episodes:
     # the rigid ids with the flexible recipe's length (which also fixed the rigid ARS residual's recipe)
     explore += [
-        Job(
+        td3_noacc_job(
             f"ablation_v2_td3_noacc_episode100_{SHORT[env]}_s{seed}",
-            "td3",
             env,
             seed,
-            DEEP_STEPS["td3"],
-            env_kwargs={"reference_acceleration": False},
-            backend="jax",
-            hyperparams={
-                "env_wrapper": [{TRAINING_WRAPPER: {"target": hv_envs.ENV_IDS[env].target, "episode_s": 100.0}}]
-            },
-        )  # fmt: skip
+            hyperparams=training_episodes(env, 100.0),
+        )
         for env in ("HypersonicSensorFault-v0", SPEED_ENV)
         for seed in SEEDS
     ]
     # both the observer's features and the 100 s episodes lowered the rigid sensor id's validation: together
     sensor = "HypersonicSensorFault-v0"
     explore += [
-        Job(
+        td3_noacc_job(
             f"td3_dr_episode100_{SHORT[sensor]}_s{seed}",
-            "td3",
             sensor,
             seed,
-            DEEP_STEPS["td3"],
-            env_kwargs={"reference_acceleration": False},
-            backend="jax",
             dead_reckoning=True,
-            hyperparams={"env_wrapper": [{TRAINING_WRAPPER: {"target": "sensor", "episode_s": 100.0}}]},
-        )  # fmt: skip
+            hyperparams=training_episodes(sensor, 100.0),
+        )
         for seed in SEEDS
     ]
     round0 = jobs.index(deep_job("ppo", envs[-1], 0)) + 1

@@ -7,6 +7,11 @@ from train.agents import campaign
 from train.agents.campaign import DEEP_STEPS, JOBS, SEEDS, SHORT, Job, deep_job
 
 
+def _run_of(job: Job) -> tuple:
+    """What a job trains, but for its recipe variant: algorithm, id, seed, length, backend, env kwargs."""
+    return job.algo, job.env, job.seed, job.timesteps, job.backend, job.env_kwargs
+
+
 def test_every_id_has_three_seeds_of_sac_td3_and_ppo_with_each_id_first_seed_early():
     names = [j.name for j in JOBS]
     for algo in ("sac", "td3", "ppo"):
@@ -107,15 +112,7 @@ def test_the_dead_reckoning_td3_is_the_noacc_recipe_observing_the_observer_on_th
         cmd = job.command(campaign.ROOT)
         assert "--dead-reckoning" in cmd and "--dead-reckoning" not in recipe.command(campaign.ROOT)
         assert cmd[:2] == recipe.command(campaign.ROOT)[:2]
-        assert (job.algo, job.env, job.seed, job.timesteps, job.backend, job.env_kwargs, job.hyperparams) == (
-            recipe.algo,
-            recipe.env,
-            recipe.seed,
-            recipe.timesteps,
-            recipe.backend,
-            recipe.env_kwargs,
-            recipe.hyperparams,
-        )
+        assert _run_of(job) == _run_of(recipe) and job.hyperparams == recipe.hyperparams
 
 
 def test_the_episode_length_ablation_differs_from_the_noacc_recipe_only_by_the_training_episode():
@@ -129,14 +126,7 @@ def test_the_episode_length_ablation_differs_from_the_noacc_recipe_only_by_the_t
         assert wrapper[campaign.TRAINING_WRAPPER]["episode_s"] == 100.0
         target = "sensor" if "Sensor" in env else "actuator"
         assert wrapper[campaign.TRAINING_WRAPPER]["target"] == target
-        assert (job.algo, job.env, job.seed, job.timesteps, job.backend, job.env_kwargs) == (
-            recipe.algo,
-            recipe.env,
-            recipe.seed,
-            recipe.timesteps,
-            recipe.backend,
-            recipe.env_kwargs,
-        )
+        assert _run_of(job) == _run_of(recipe)
         # the recipe file's wrapper for the id is the same but for the length (60 s on the rigid ids)
         from train.agents.sb3 import TrainArgs, load_hyperparams
 
@@ -153,11 +143,4 @@ def test_the_dead_reckoning_td3_with_100_s_episodes_is_the_two_changes_together(
             by_name[f"ablation_v2_td3_noacc_episode100_rigid_sensor_s{seed}"],
         )
         assert both.dead_reckoning and both.hyperparams == longer.hyperparams
-        assert (both.algo, both.env, both.seed, both.timesteps, both.backend, both.env_kwargs) == (
-            observer.algo,
-            observer.env,
-            observer.seed,
-            observer.timesteps,
-            observer.backend,
-            observer.env_kwargs,
-        )
+        assert _run_of(both) == _run_of(observer)
