@@ -51,8 +51,12 @@ OBSERVER_FEATURES = "observing the dead reckoning's integral and innovations"
 
 
 def observes_dead_reckoning(config: dict[str, Any]) -> bool:
-    """Whether a run's config (or a card) is a pure policy observing the dead reckoning (:class:`DirectLaw`)."""
-    return not config.get("residual") and bool((config.get("law") or {}).get("innovations"))
+    """Whether a run's config (or a card) is a pure policy observing the dead reckoning (:class:`DirectLaw`).
+
+    Read from its law's description (:func:`make_law`'s): no base law, with innovations.
+    """
+    law = config.get("law") or {}
+    return law.get("base") == "none" and bool(law.get("innovations"))
 
 
 #: Integral entries of the agent's observation: ``z / INTEGRAL_OBS_S``.

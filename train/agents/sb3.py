@@ -302,13 +302,15 @@ def make_batched_act(model: Any, env_id: str, env_kwargs: dict[str, Any], law: d
         from train.agents.inference import numpy_actor
         from train.agents.sbx_export import to_sb3
 
-        model = numpy_actor(to_sb3(model))
+        actor = numpy_actor(to_sb3(model))
         if law is None:
-            return lambda obs, starts: model.predict(normalize(obs), deterministic=True)[0]
+            return lambda obs, starts: actor.predict(normalize(obs), deterministic=True)[0]
+    else:
+        actor = model
     if law is not None:
         from train.agents.residual import ResidualAgent, make_law
 
-        agent = ResidualAgent(model, make_law(gym.make(env_id, **env_kwargs), law), normalize)
+        agent = ResidualAgent(actor, make_law(gym.make(env_id, **env_kwargs), law), normalize)
         return lambda obs, starts: agent.predict(obs, episode_start=starts)[0]
     recurrent = {"state": None}
 

@@ -548,8 +548,7 @@ def _model_file(name: str) -> Path:
 
 def _acts_through_law(model: Path) -> bool:
     """Whether the model acts through a law of :mod:`train.agents.residual` (a residual's, or an observer's)."""
-    config = json.loads(model.with_name("config.json").read_text()) if model.with_name("config.json").is_file() else {}
-    return model.suffix == ".npz" or bool(config.get("residual") or config.get("law"))
+    return model.suffix == ".npz" or read_agent_run(model).law is not None
 
 
 def _sources(module: str, roots: tuple[Path, ...] = PROJECT_ROOTS) -> list[bytes]:
