@@ -55,6 +55,11 @@ SEED000_COMMAND = Command(times_s=(0.0, 250.0), h_ft=(1000.0, -1000.0), V_ftps=(
 VALIDATION_SWITCH_COMMAND = Command(
     times_s=(0.0, 100.0), h_ft=(-800.0, 800.0), V_ftps=(-80.0, 80.0), zeta=0.95, omega_n=0.03
 )
+#: The long validation command: seed 000's horizon (a level held for minutes, then reversed) at other
+#: levels and switch time, for policies that depart only after the 100-200 s of the other scenarios.
+VALIDATION_LONG_SWITCH_COMMAND = Command(
+    times_s=(0.0, 240.0), h_ft=(-900.0, 900.0), V_ftps=(-90.0, 90.0), zeta=0.95, omega_n=0.03
+)
 
 FAMILIES = ("nominal", "design", "held_out", "validation")
 SEVERITIES = ("easy", "medium", "hard")
@@ -444,6 +449,16 @@ def _validation() -> list[Scenario]:
             command=VALIDATION_SWITCH_COMMAND,
             disturbance=Disturbance("seed000"),
             duration_s=200.0,
+        ),
+        Scenario(
+            "validation_sensor_gain_long",
+            "Validation: h and V sensor gains drawn in [0.42, 0.58], a descent-then-climb of 900 ft and 90 ft/s "
+            "switched at 240 s through seed 000's prefilter, omega(t) disturbance, 480 s",
+            "validation",
+            faults=(_sensor("h", "gain", bounds=(0.42, 0.58)), _sensor("V", "gain", bounds=(0.42, 0.58))),
+            command=VALIDATION_LONG_SWITCH_COMMAND,
+            disturbance=Disturbance("seed000"),
+            duration_s=480.0,
         ),
         Scenario(
             "validation_sensor_gain_calm",

@@ -38,6 +38,7 @@ import functools
 import json
 import signal
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -287,17 +288,25 @@ def _save_run(model: Any, directory: Path) -> None:
         write_obs_normalization(vn, directory / "obs_normalization.json")
 
 
-def make_batched_act(model: Any, env_id: str, env_kwargs: dict[str, Any], law: dict[str, Any] | None) -> Any:
+def make_batched_act(
+    model: Any,
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    law: dict[str, Any] | None,
+    normalize: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> Any:
     """The trained policy as a batched ``act(obs, starts)`` on the env's observation (train.agents.validation).
 
-    ``law``: :func:`train.agents.residual.law_description`'s, or None.
+    ``law``: :func:`train.agents.residual.law_description`'s, or None. ``normalize``: the observation
+    normalization; None takes the model's env's (a ``VecNormalize``, else none).
     """
     from stable_baselines3.common.vec_env import VecNormalize
 
     from train.agents.sbx_export import is_sbx
 
-    venv = model.get_env()
-    normalize = venv.normalize_obs if isinstance(venv, VecNormalize) else (lambda o: o)
+    if normalize is None:
+        venv = model.get_env()
+        normalize = venv.normalize_obs if isinstance(venv, VecNormalize) else (lambda o: o)
     if is_sbx(model):  # fly what ships: the actor converted to SB3, in numpy (train.agents.inference)
         from train.agents.inference import numpy_actor
         from train.agents.sbx_export import to_sb3

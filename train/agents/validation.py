@@ -41,6 +41,7 @@ VALIDATION_SETS: dict[str, tuple[str, ...]] = {
         "validation_sensor_gain",
         "validation_sensor_bias_h",
         "validation_sensor_gain_all",
+        "validation_sensor_gain_long",
     ),
     "actuator": ("validation_nominal", "validation_actuator_gain"),
 }
@@ -65,7 +66,10 @@ def append_row(path: Path, row: dict[str, Any]) -> None:
         with path.open(newline="") as handle:
             header = next(csv.reader(handle), [])
         if header != list(row):
-            raise ValueError(f"{path} has columns {header}, this row has {list(row)}: start a new run directory")
+            raise ValueError(
+                f"{path} has columns {header}, this row has {list(row)}: start a new run directory, or move the "
+                "run to the current validation set first (python -m train.agents.revalidate)"
+            )
     with path.open("a", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=list(row))
         if new:
