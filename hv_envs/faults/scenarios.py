@@ -433,6 +433,7 @@ def _validation() -> list[Scenario]:
     Same kinds as held-out bases (or a design scenario's) but other sizes and onsets, so that a
     choice made on them is not a choice made on the test set.
     """
+    hv_gains = (_sensor("h", "gain", bounds=(0.42, 0.58)), _sensor("V", "gain", bounds=(0.42, 0.58)))
     return [
         Scenario(
             "validation_nominal",
@@ -445,7 +446,7 @@ def _validation() -> list[Scenario]:
             "Validation: h and V sensor gains drawn in [0.42, 0.58], a descent-then-climb switched at 100 s "
             "through seed 000's prefilter, omega(t) disturbance",
             "validation",
-            faults=(_sensor("h", "gain", bounds=(0.42, 0.58)), _sensor("V", "gain", bounds=(0.42, 0.58))),
+            faults=hv_gains,
             command=VALIDATION_SWITCH_COMMAND,
             disturbance=Disturbance("seed000"),
             duration_s=200.0,
@@ -455,7 +456,7 @@ def _validation() -> list[Scenario]:
             "Validation: h and V sensor gains drawn in [0.42, 0.58], a descent-then-climb of 900 ft and 90 ft/s "
             "switched at 240 s through seed 000's prefilter, omega(t) disturbance, 480 s",
             "validation",
-            faults=(_sensor("h", "gain", bounds=(0.42, 0.58)), _sensor("V", "gain", bounds=(0.42, 0.58))),
+            faults=hv_gains,
             command=VALIDATION_LONG_SWITCH_COMMAND,
             disturbance=Disturbance("seed000"),
             duration_s=480.0,
@@ -464,7 +465,7 @@ def _validation() -> list[Scenario]:
             "validation_sensor_gain_calm",
             "Validation: validation_sensor_gain without the omega(t) disturbance",
             "validation",
-            faults=(_sensor("h", "gain", bounds=(0.42, 0.58)), _sensor("V", "gain", bounds=(0.42, 0.58))),
+            faults=hv_gains,
             command=VALIDATION_SWITCH_COMMAND,
             duration_s=200.0,
         ),
