@@ -16,7 +16,8 @@ row's first episode is labelled with the innovation of the inputs actually flown
 reckoner), the data aggregated, and the actor's mean regressed on all of it by truncated back-propagation through
 time. The residual inputs are taught zero. What the agent has inferred is then its output:
 :func:`inference_error` compares it with the innovation of the same flight. An interrupted run
-(SIGTERM, Ctrl-C) saves its model and says in ``config.json`` where it stopped; it does not resume.
+(Ctrl-C at once, SIGTERM at the next iteration's start) saves its model and says in ``config.json``
+where it stopped; it does not resume.
 
 Each iteration is scored on the validation set (:mod:`train.agents.validation`), iteration 0's row
 before any training (the zero residual: ``lqr_integral``); the lowest score is kept in ``best/``.
@@ -31,7 +32,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import signal
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -41,6 +41,7 @@ import gymnasium as gym
 import numpy as np
 
 import hv_envs
+from train.agents.stopping import StopRequest
 from train.eval.provenance import git_revision
 
 __all__ = ["INFERENCE_SCENARIOS", "DistillArgs", "InnovationLabels", "distill", "inference_error", "main", "run_config"]
@@ -341,37 +342,35 @@ def distill(args: DistillArgs) -> Path:
     _write_config(config, out)
     steps, started, iteration = 0, time.perf_counter(), 0
 
-    def stop(signum, frame):  # SIGTERM saves like Ctrl-C
-        raise KeyboardInterrupt
-
-    previous_handler = signal.signal(signal.SIGTERM, stop)
-    try:
-        for iteration in range(iterations + 1):
-            result = validation_score(args.env, env_kwargs, make_batched_act(model, args.env, env_kwargs, residual))
-            log.record({"timesteps": steps, "iteration": iteration, **result}, lambda d: _save_run(model, d))
-            print(f"iteration {iteration}: validation {result['score']:.4f} after {steps} env steps", flush=True)
-            if iteration == iterations:
-                config["finished"] = True
-                break
-            venv.training = iteration == 0  # observation statistics from the target's own flights, then frozen
-            data.append(_rollout(model, venv, int(settings["rollout_steps"]), expert=iteration == 0))
-            venv.training = False
-            unseen = _mse(model, data[-1], venv.normalize_obs)
-            steps += n_envs * int(settings["rollout_steps"])
-            lr = float(settings["learning_rate"]) * (1.0 - 0.9 * iteration / max(iterations - 1, 1))
-            loss = _fit(model, data, venv.normalize_obs, settings, lr, rng)
-            n_seq = sum(d["obs"].shape[0] for d in data)
-            print(f"  mse on the new flights {unseen:.2e}; fit on {n_seq} sequences: mse {loss:.2e}", flush=True)
-    except KeyboardInterrupt:
-        print(f"interrupted in iteration {iteration}; saving", flush=True)
-        config["stopped_in_iteration"] = iteration
-    finally:
-        signal.signal(signal.SIGTERM, previous_handler)
-        wall = time.perf_counter() - started
-        model.num_timesteps = steps
-        _save_run(model, out)
-        config.update(num_timesteps=steps, wall_time_s=wall, env_steps_per_s=steps / wall)
-        _write_config(config, out)
+    with StopRequest() as stop:  # also over the final save: a SIGTERM there waits for it
+        try:
+            for iteration in range(iterations + 1):
+                if stop.requested:
+                    raise KeyboardInterrupt
+                result = validation_score(args.env, env_kwargs, make_batched_act(model, args.env, env_kwargs, residual))
+                log.record({"timesteps": steps, "iteration": iteration, **result}, lambda d: _save_run(model, d))
+                print(f"iteration {iteration}: validation {result['score']:.4f} after {steps} env steps", flush=True)
+                if iteration == iterations:
+                    config["finished"] = True
+                    break
+                venv.training = iteration == 0  # observation statistics from the target's own flights, then frozen
+                data.append(_rollout(model, venv, int(settings["rollout_steps"]), expert=iteration == 0))
+                venv.training = False
+                unseen = _mse(model, data[-1], venv.normalize_obs)
+                steps += n_envs * int(settings["rollout_steps"])
+                lr = float(settings["learning_rate"]) * (1.0 - 0.9 * iteration / max(iterations - 1, 1))
+                loss = _fit(model, data, venv.normalize_obs, settings, lr, rng)
+                n_seq = sum(d["obs"].shape[0] for d in data)
+                print(f"  mse on the new flights {unseen:.2e}; fit on {n_seq} sequences: mse {loss:.2e}", flush=True)
+        except KeyboardInterrupt:  # Ctrl-C, or a SIGTERM seen at the iteration's start
+            print(f"interrupted in iteration {iteration}; saving", flush=True)
+            config["stopped_in_iteration"] = iteration
+        finally:
+            wall = time.perf_counter() - started
+            model.num_timesteps = steps
+            _save_run(model, out)
+            config.update(num_timesteps=steps, wall_time_s=wall, env_steps_per_s=steps / wall)
+            _write_config(config, out)
     return out
 
 

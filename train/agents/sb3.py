@@ -18,7 +18,7 @@ memoryless policy; the ``config.json`` key ``law`` says so). The run directory h
 periodic checkpoints, ``validation.csv`` and ``best/`` (the lowest validation score,
 :mod:`train.agents.validation`), the final ``model.zip``, ``obs_normalization.json``,
 ``vecnormalize.pkl`` and ``config.json`` (the resolved arguments, hyper-parameters, package
-version, git revision, wall time and env-steps/s). Ctrl-C or SIGTERM saves the model and a
+version, git revision, wall time and env-steps/s). Ctrl-C, or SIGTERM at the next env step, saves the model and a
 checkpoint; ``--resume`` continues from the latest checkpoint with the step count preserved (an
 off-policy run with its replay buffer: the latest checkpoint's is kept beside it).
 
@@ -36,7 +36,6 @@ import argparse
 import ast
 import functools
 import json
-import signal
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -49,6 +48,7 @@ import yaml
 
 import hv_envs
 from train import HYPERPARAMS_DIR
+from train.agents.stopping import StopRequest, stop_callback
 from train.eval.provenance import git_revision
 
 __all__ = ["TrainArgs", "main", "make_vec_env", "parse_hyperparameter", "train", "write_obs_normalization"]
@@ -517,35 +517,33 @@ def train(args: TrainArgs) -> Path:
     (out / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
     started = time.perf_counter()
 
-    def stop(signum, frame):  # SIGTERM (and SIGINT where a background job ignores it) saves like Ctrl-C
-        raise KeyboardInterrupt
-
-    previous_handler = signal.signal(signal.SIGTERM, stop)
-    try:
-        remaining = max(n_timesteps - model.num_timesteps, 0)
-        model.learn(
-            remaining,
-            callback=CallbackList(callbacks),
-            reset_num_timesteps=not args.resume,
-            progress_bar=args.progress_bar,
-        )
-        if args.eval_freq:
-            validation.validate()  # the final policy is a candidate too
-        checkpoint.save_now()  # a longer run of the same directory resumes from the end, replay buffer and all
-    except KeyboardInterrupt:
-        print(f"interrupted at {model.num_timesteps} steps; saving a checkpoint to resume from")
-        checkpoint.save_now()
-    finally:
-        signal.signal(signal.SIGTERM, previous_handler)
-        wall = earlier_wall + time.perf_counter() - started
-        config["wall_time_s"] = wall
-        config["env_steps_per_s"] = int(model.num_timesteps) / wall if wall > 0 else None
-        (out / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
-        _save_run(model, out)
-        config["num_timesteps"] = int(model.num_timesteps)  # only once the model is saved: the run counts as done
-        (out / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
-        if (out / "best").is_dir():
-            (out / "best" / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
+    with StopRequest() as stop:  # also over the final saves: a SIGTERM there waits for them
+        try:
+            try:
+                remaining = max(n_timesteps - model.num_timesteps, 0)
+                model.learn(
+                    remaining,
+                    callback=CallbackList([*callbacks, stop_callback(stop)]),
+                    reset_num_timesteps=not args.resume,
+                    progress_bar=args.progress_bar,
+                )
+            except KeyboardInterrupt:
+                stop.requested = True
+            if stop.requested:
+                print(f"interrupted at {model.num_timesteps} steps; saving a checkpoint to resume from")
+            elif args.eval_freq:
+                validation.validate()  # the final policy is a candidate too
+            checkpoint.save_now()  # a longer run of the same directory resumes from the end, replay buffer and all
+        finally:
+            wall = earlier_wall + time.perf_counter() - started
+            config["wall_time_s"] = wall
+            config["env_steps_per_s"] = int(model.num_timesteps) / wall if wall > 0 else None
+            (out / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
+            _save_run(model, out)
+            config["num_timesteps"] = int(model.num_timesteps)  # only once the model is saved: the run counts as done
+            (out / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
+            if (out / "best").is_dir():
+                (out / "best" / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True, default=str))
     return out
 
 
