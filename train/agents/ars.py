@@ -129,10 +129,11 @@ def _env_kwargs(args: ARSArgs) -> dict[str, Any]:
     return {**default_env_kwargs(args.env), **servo}
 
 
-def _episode_s(args: ARSArgs) -> float:
-    if args.episode_s is not None:
-        return args.episode_s
-    return 100.0 if args.env.startswith("Flexible") else 60.0
+def episode_seconds(env_id: str, episode_s: float | None = None) -> float:
+    """An ARS run's training episode length (s): ``episode_s``, else 100 on a flexible id and 60 on a rigid one."""
+    if episode_s is not None:
+        return float(episode_s)
+    return 100.0 if env_id.startswith("Flexible") else 60.0
 
 
 def _fly(venv: Any, law: Law, policies: list[LinearResidual], seeds: list[int]) -> tuple[np.ndarray, int]:
@@ -215,7 +216,7 @@ def train(args: ARSArgs) -> Path:
     env_kwargs = _env_kwargs(args)
     bounds = _law_description(args)
     law = make_law(gym.make(args.env, **env_kwargs), bounds)
-    sampler = TrainingSampler(hv_envs.ENV_IDS[args.env].target, _episode_s(args))
+    sampler = TrainingSampler(hv_envs.ENV_IDS[args.env].target, episode_seconds(args.env, args.episode_s))
     n_rows = 2 * args.directions * args.episodes
     venv = gym.make_vec(
         args.env, num_envs=n_rows, vectorization_mode="vector_entry_point", episode_sampler=sampler, **env_kwargs

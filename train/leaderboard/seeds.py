@@ -387,6 +387,29 @@ def _algorithm_source(name: str, card: dict[str, Any]) -> str:
     return f"{card['algo']} (stable-baselines3)"
 
 
+def _training_episodes(name: str, card: dict[str, Any]) -> str:
+    """``"; training episodes of N s"`` from the shipped run's ``config.json`` (by its trainer's rule), or ``""``."""
+    import inspect
+
+    from train.agents.ars import episode_seconds
+    from train.agents.training_env import TrainingSampler
+
+    path = ZOO_DIR / name / "config.json"
+    if not path.is_file():
+        return ""
+    config = json.loads(path.read_text())
+    if card["algo"] == "ars":
+        seconds = episode_seconds(card["env_id"], config["args"].get("episode_s"))
+    else:
+        default = inspect.signature(TrainingSampler).parameters["episode_s"].default
+        wrappers = (config.get("hyperparams") or {}).get("env_wrapper") or []
+        lengths = [kw.get("episode_s", default) for w in wrappers for c, kw in w.items() if c.endswith("Distribution")]
+        if not lengths:
+            return ""
+        seconds = lengths[0]
+    return f"; training episodes of {seconds:g} s"
+
+
 def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
     from train.agents.residual import observes_dead_reckoning
 
@@ -405,7 +428,8 @@ def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:
         f"- env kwargs: `{json.dumps(card['env_kwargs'])}`",
         f"- training: `python -m train.agents.campaign` ({len(runs)} seeds); shipped seed {card['seed']}: "
         f"{card['run_timesteps']} steps in {(card['wall_time_s'] or 0) / 60:.1f} min "
-        f"({(card['env_steps_per_s'] or 0):.0f} env-steps/s, 2 cores shared with the campaign's other runs)",
+        f"({(card['env_steps_per_s'] or 0):.0f} env-steps/s, 2 cores shared with the campaign's other runs)"
+        + _training_episodes(name, card),
         f"- checkpoint rule: {card['selection']}; the validation scenarios ({', '.join(sorted(k.split('/')[1] for k in s['validation'][s['shipped']] if k.startswith('score/')))}) are not flown by the leaderboard",  # noqa: E501
         f"- git revision at training: {card['git_revision']}",
         "- learning curves of every seed: `learning_curve.png`",

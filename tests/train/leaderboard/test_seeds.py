@@ -195,3 +195,30 @@ def test_a_card_names_the_library_that_trained_its_agent(tmp_path, monkeypatch):
     assert "sbx" in seeds._algorithm_source("by_sbx", {"algo": "td3"})
     assert seeds._algorithm_source("by_sb3", {"algo": "sac"}) == "sac (stable-baselines3)"
     assert seeds._algorithm_source("by_sb3", {"algo": "ars"}).startswith("Augmented Random Search")
+
+
+def test_a_card_states_the_training_episode_length_by_its_trainers_rule(tmp_path, monkeypatch):
+    from train.leaderboard import seeds
+
+    monkeypatch.setattr(seeds, "ZOO_DIR", tmp_path)
+    wrapper = "train.agents.training_env.TrainingDistribution"
+    configs = {
+        "ars_flexible_default": ("ars", "FlexibleHypersonicActuatorFault-v0", {"args": {"episode_s": None}}),
+        "ars_rigid_set": ("ars", "HypersonicActuatorFault-v0", {"args": {"episode_s": 100.0}}),
+        "ars_rigid_default": ("ars", "HypersonicActuatorFault-v0", {"args": {}}),  # before the setting existed
+        "td3": ("td3", "HypersonicSensorFault-v0", {"hyperparams": {"env_wrapper": [{wrapper: {"episode_s": 100.0}}]}}),
+        "ppo_default": ("ppo", "HypersonicSensorFault-v0", {"hyperparams": {"env_wrapper": [{wrapper: {}}]}}),
+        "no_wrapper": ("sac", "HypersonicSensorFault-v0", {"hyperparams": {}}),
+    }
+    for name, (_, _, config) in configs.items():
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "config.json").write_text(json.dumps(config))
+    stated = {n: seeds._training_episodes(n, {"algo": a, "env_id": e}) for n, (a, e, _) in configs.items()}
+    assert stated == {
+        "ars_flexible_default": "; training episodes of 100 s",
+        "ars_rigid_set": "; training episodes of 100 s",
+        "ars_rigid_default": "; training episodes of 60 s",
+        "td3": "; training episodes of 100 s",
+        "ppo_default": "; training episodes of 60 s",
+        "no_wrapper": "",
+    }
