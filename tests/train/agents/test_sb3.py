@@ -74,17 +74,9 @@ def test_same_seed_same_actions(tmp_path, monkeypatch):
     np.testing.assert_array_equal(a, b)
 
 
-def test_interrupt_then_resume_continues_the_step_count(tmp_path, monkeypatch):
+def test_interrupt_then_resume_continues_the_step_count(tmp_path, monkeypatch, tiny_ppo):
     from stable_baselines3 import PPO
 
-    import train.agents.sb3 as sb3_module
-
-    original = sb3_module.load_hyperparams
-    monkeypatch.setattr(
-        sb3_module,
-        "load_hyperparams",
-        lambda args: {**original(args), "n_steps": 64, "batch_size": 64, "n_epochs": 1, "n_envs": 2},
-    )
     calls = {"n": 0}
     learn = PPO.learn
 

@@ -17,18 +17,10 @@ def test_sigterm_sets_the_request_without_raising_and_the_handler_is_restored():
     assert signal.getsignal(signal.SIGTERM) is before
 
 
-def test_a_sigterm_mid_training_stops_at_the_next_step_saves_and_resumes(tmp_path, monkeypatch):
+def test_a_sigterm_mid_training_stops_at_the_next_step_saves_and_resumes(tmp_path, monkeypatch, tiny_ppo):
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
-    import train.agents.sb3 as sb3_module
-
-    original = sb3_module.load_hyperparams
-    monkeypatch.setattr(
-        sb3_module,
-        "load_hyperparams",
-        lambda args: {**original(args), "n_steps": 64, "batch_size": 64, "n_epochs": 1, "n_envs": 2},
-    )
     sent = {"at": None, "went_on": False}
 
     class TerminateOnce(BaseCallback):
