@@ -112,21 +112,9 @@ def test_interrupt_then_resume_continues_the_step_count(tmp_path, monkeypatch, t
     assert steps == sorted(steps) and steps[0] <= 256 and steps[-1] >= 512
 
 
-def _tiny_off_policy(monkeypatch):
-    import train.agents.sb3 as sb3_module
-
-    original = sb3_module.load_hyperparams
-    monkeypatch.setattr(
-        sb3_module,
-        "load_hyperparams",
-        lambda args: {**original(args), "learning_starts": 64, "n_envs": 1, "buffer_size": 2000, "batch_size": 32},
-    )
-
-
 @pytest.mark.parametrize("algo", ["sac", "td3", "crossq"])
-def test_jax_backend_ships_the_actor_as_an_sb3_zip(tmp_path, monkeypatch, algo):
+def test_jax_backend_ships_the_actor_as_an_sb3_zip(tmp_path, algo, tiny_off_policy):
     pytest.importorskip("sbx")
-    _tiny_off_policy(monkeypatch)
     out = train(small(tmp_path, algo, backend="jax"))
     config = json.loads((out / "config.json").read_text())
     assert config["backend"] == "jax" and config["args"]["algo"] == algo and config["num_timesteps"] >= 256
@@ -144,11 +132,10 @@ def test_jax_backend_ships_the_actor_as_an_sb3_zip(tmp_path, monkeypatch, algo):
     )
 
 
-def test_an_interrupted_off_policy_run_resumes_with_its_replay_buffer(tmp_path, monkeypatch):
+def test_an_interrupted_off_policy_run_resumes_with_its_replay_buffer(tmp_path, monkeypatch, tiny_off_policy):
     from stable_baselines3 import SAC
     from stable_baselines3.common.save_util import load_from_pkl
 
-    _tiny_off_policy(monkeypatch)
     learn = SAC.learn
     calls = {"n": 0}
 
@@ -171,9 +158,8 @@ def test_an_interrupted_off_policy_run_resumes_with_its_replay_buffer(tmp_path, 
     assert load_from_pkl(buffer).size() == 400  # both segments' transitions: the buffer was restored
 
 
-def test_a_jax_run_resumes_and_still_ships_its_actor(tmp_path, monkeypatch):
+def test_a_jax_run_resumes_and_still_ships_its_actor(tmp_path, tiny_off_policy):
     pytest.importorskip("sbx")
-    _tiny_off_policy(monkeypatch)
     args = small(tmp_path, "sac", backend="jax")
     out = train(args)
     args.resume, args.timesteps = True, 512  # longer: resumes from the end (the model comes back from its zip)
@@ -186,10 +172,9 @@ def test_a_jax_run_resumes_and_still_ships_its_actor(tmp_path, monkeypatch):
     assert buffer.name == f"model_replay_buffer_{config['num_timesteps']}_steps.pkl"
 
 
-def test_a_segment_that_crashes_keeps_the_earlier_wall_time(tmp_path, monkeypatch):
+def test_a_segment_that_crashes_keeps_the_earlier_wall_time(tmp_path, monkeypatch, tiny_off_policy):
     from stable_baselines3 import SAC
 
-    _tiny_off_policy(monkeypatch)
     args = small(tmp_path, "sac")
     out = train(args)
     wall = json.loads((out / "config.json").read_text())["wall_time_s"]
@@ -347,12 +332,11 @@ def test_training_prints_the_tensorboard_directory(our_run):
 
 
 @pytest.mark.parametrize("backend", ["torch", "jax"])
-def test_a_dead_reckoning_agent_observes_the_observer_and_ships_it(tmp_path, monkeypatch, backend):
+def test_a_dead_reckoning_agent_observes_the_observer_and_ships_it(tmp_path, backend, tiny_off_policy):
     from train.agents.residual import DirectLaw
 
     if backend == "jax":
         pytest.importorskip("sbx")
-    _tiny_off_policy(monkeypatch)
     out = train(small(tmp_path, "td3", backend=backend, dead_reckoning=True))
     config = json.loads((out / "config.json").read_text())
     assert config["law"] == {"base": "none", "innovations": True} and config["residual"] is None
