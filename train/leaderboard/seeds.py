@@ -388,26 +388,26 @@ def _algorithm_source(name: str, card: dict[str, Any]) -> str:
 
 
 def _training_episodes(name: str, card: dict[str, Any]) -> str:
-    """``"; training episodes of N s"`` from the shipped run's ``config.json`` (by its trainer's rule), or ``""``."""
-    import inspect
+    """``"; training episodes of N s"`` from the shipped run's ``config.json`` (by its trainer's rule), or ``""``.
 
+    An SB3 run's length is its last ``TrainingDistribution`` wrapper's sampler's, as in
+    :func:`train.agents.sb3.make_vec_env`; matched by class name, since early runs spell the
+    module ``train.training_env``.
+    """
     from train.agents.ars import episode_seconds
-    from train.agents.training_env import TrainingSampler
+    from train.agents.training_env import TrainingDistribution, TrainingSampler
 
     path = ZOO_DIR / name / "config.json"
     if not path.is_file():
         return ""
     config = json.loads(path.read_text())
     if card["algo"] == "ars":
-        seconds = episode_seconds(card["env_id"], config["args"].get("episode_s"))
-    else:
-        default = inspect.signature(TrainingSampler).parameters["episode_s"].default
-        wrappers = (config.get("hyperparams") or {}).get("env_wrapper") or []
-        lengths = [kw.get("episode_s", default) for w in wrappers for c, kw in w.items() if c.endswith("Distribution")]
-        if not lengths:
-            return ""
-        seconds = lengths[0]
-    return f"; training episodes of {seconds:g} s"
+        return f"; training episodes of {episode_seconds(card['env_id'], config['args'].get('episode_s')):g} s"
+    wrappers = (config.get("hyperparams") or {}).get("env_wrapper") or []
+    samplers = [
+        kw for w in wrappers for cls, kw in w.items() if cls.rpartition(".")[2] == TrainingDistribution.__name__
+    ]
+    return f"; training episodes of {TrainingSampler(**samplers[-1]).episode_s:g} s" if samplers else ""
 
 
 def _card_markdown(name: str, card: dict[str, Any], runs: list[Path]) -> str:

@@ -202,12 +202,21 @@ def test_a_card_states_the_training_episode_length_by_its_trainers_rule(tmp_path
 
     monkeypatch.setattr(seeds, "ZOO_DIR", tmp_path)
     wrapper = "train.agents.training_env.TrainingDistribution"
+    old_path = "train.training_env.TrainingDistribution"  # how the early runs' configs spell it
     configs = {
         "ars_flexible_default": ("ars", "FlexibleHypersonicActuatorFault-v0", {"args": {"episode_s": None}}),
         "ars_rigid_set": ("ars", "HypersonicActuatorFault-v0", {"args": {"episode_s": 100.0}}),
         "ars_rigid_default": ("ars", "HypersonicActuatorFault-v0", {"args": {}}),  # before the setting existed
-        "td3": ("td3", "HypersonicSensorFault-v0", {"hyperparams": {"env_wrapper": [{wrapper: {"episode_s": 100.0}}]}}),
-        "ppo_default": ("ppo", "HypersonicSensorFault-v0", {"hyperparams": {"env_wrapper": [{wrapper: {}}]}}),
+        "td3": (
+            "td3",
+            "HypersonicSensorFault-v0",
+            {"hyperparams": {"env_wrapper": [{wrapper: {"target": "sensor", "episode_s": 100.0}}]}},
+        ),
+        "ppo_default": (
+            "ppo",
+            "HypersonicSensorFault-v0",
+            {"hyperparams": {"env_wrapper": [{old_path: {"target": "sensor"}}]}},
+        ),
         "no_wrapper": ("sac", "HypersonicSensorFault-v0", {"hyperparams": {}}),
     }
     for name, (_, _, config) in configs.items():
