@@ -104,6 +104,10 @@ class Job:
         return data.get("num_timesteps", 0) >= self.timesteps
 
 
+#: The first generation's observation beside env_kwargs.yml's: no reference acceleration.
+FIRST_GENERATION = {"reference_acceleration": False}
+
+
 def _main_jobs() -> list[Job]:
     jobs = []
     for seed in SEEDS:
@@ -112,7 +116,7 @@ def _main_jobs() -> list[Job]:
             jobs.append(
                 Job(f"ars_residual_{short}_s{seed}", "ars", env, seed, ARS_ITERATIONS, residual=True, extra=extra)
             )
-            jobs.append(Job(f"ppo_{short}_s{seed}", "ppo", env, seed, 1_000_000))
+            jobs.append(Job(f"ppo_{short}_s{seed}", "ppo", env, seed, 1_000_000, env_kwargs=FIRST_GENERATION))
     return jobs
 
 
@@ -425,7 +429,71 @@ def _deep_jobs() -> list[Job]:
         for seed in SEEDS
     ]
     round0 = jobs.index(deep_job("ppo", envs[-1], 0)) + 1
-    return jobs[:first] + speed + jobs[first:round0] + explore + jobs[round0:]
+    return (
+        jobs[:first]
+        + speed
+        + jobs[first:round0]
+        + explore
+        + jobs[round0:]
+        + _ppo_longer_jobs()
+        + _ppo_check_jobs()
+        + _ppo_wide_jobs()
+    )
+
+
+#: Env steps of the PPO recipe trained on: its curves still fell at DEEP_STEPS on every id.
+PPO_LONGER_STEPS = 5_000_000
+
+
+#: PPO recipe checks (hyper-parameters replacing ppo.yml's) on SPEED_ENV, seed 0, DEEP_STEPS: every PPO seed of
+#: both generations departs on all of ``validation_actuator_gain`` (each input at 0.6-0.64 of its effect), where
+#: SAC, TD3 and CrossQ seeds fly it. Training episodes as long as the validation ones (which fixed the rigid ARS
+#: residual and TD3's long-horizon departures), wider networks, more exploration, a smaller step.
+PPO_CHECKS = {
+    "episode100": training_episodes(SPEED_ENV, 100.0),
+    "wide": {"policy_kwargs": "dict(log_std_init=-2.0, net_arch=dict(pi=[256, 256], vf=[256, 256]))"},
+    "explore": {"policy_kwargs": "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"},
+    "lr1e4": {"learning_rate": 1.0e-4},
+}
+
+
+def _ppo_check_jobs() -> list[Job]:
+    """The PPO recipe checks (``ablation_v2_ppo_<variant>_<id>_s0``)."""
+    return [
+        Job(f"ablation_v2_ppo_{v}_{SHORT[SPEED_ENV]}_s0", "ppo", SPEED_ENV, 0, DEEP_STEPS["ppo"], hyperparams=hp)
+        for v, hp in PPO_CHECKS.items()
+    ]
+
+
+def ppo_wide_job(env: str, seed: int) -> Job:
+    """The PPO recipe with the ``wide`` check's networks on ``env``; seed 0 on SPEED_ENV is that check itself."""
+    if (env, seed) == (SPEED_ENV, 0):
+        return next(j for j in _ppo_check_jobs() if j.name == f"ablation_v2_ppo_wide_{SHORT[SPEED_ENV]}_s0")
+    hyperparams = PPO_CHECKS["wide"]
+    return Job(f"ppo_wide_{SHORT[env]}_s{seed}", "ppo", env, seed, DEEP_STEPS["ppo"], hyperparams=hyperparams)
+
+
+def _ppo_wide_jobs() -> list[Job]:
+    """The wide PPO recipe, three seeds on every id after its check; the actuator ids first (where the check flew)."""
+    envs = sorted(SHORT, key=lambda env: "Sensor" in env)
+    return [ppo_wide_job(env, seed) for env in envs for seed in SEEDS if (env, seed) != (SPEED_ENV, 0)]
+
+
+def _ppo_longer_jobs() -> list[Job]:
+    """The PPO seeds trained on to :data:`PPO_LONGER_STEPS` (``ppo_v2_5m_<id>_s<seed>``), actuator ids first."""
+    envs = sorted(SHORT, key=lambda env: "Sensor" in env)
+    return [
+        Job(
+            f"ppo_v2_5m_{SHORT[env]}_s{seed}",
+            "ppo",
+            env,
+            seed,
+            PPO_LONGER_STEPS,
+            start_from=deep_job("ppo", env, seed).name,
+        )
+        for env in envs
+        for seed in SEEDS
+    ]
 
 
 #: ARS iterations of a shipped residual (each 2 x 32 x 2 episodes: 154k env steps rigid, 256k flexible).
@@ -469,7 +537,7 @@ RESIDUAL_RECIPE = {"HypersonicActuatorFault-v0": RESIDUAL_VARIANTS["episode100"]
 
 def _other_jobs() -> list[Job]:
     env = "HypersonicActuatorFault-v0"
-    jobs = [Job(name, "ppo", env, 0, 1_000_000, env_kwargs=kw) for name, kw in ABLATION.items()]
+    jobs = [Job(name, "ppo", env, 0, 1_000_000, env_kwargs={**FIRST_GENERATION, **kw}) for name, kw in ABLATION.items()]
     # the residual PPO recipes tried before ARS (each started at lqr_integral and drifted away)
     jobs.append(Job("ppo_residual_rigid_sensor_s0", "ppo", "HypersonicSensorFault-v0", 0, 500_000, residual=True))
     for variant in ("gentle", "linear"):

@@ -144,3 +144,40 @@ def test_the_dead_reckoning_td3_with_100_s_episodes_is_the_two_changes_together(
         )
         assert both.dead_reckoning and both.hyperparams == longer.hyperparams
         assert _run_of(both) == _run_of(observer)
+
+
+def test_the_first_generation_ppo_jobs_observe_no_reference_acceleration():
+    by_name = {j.name: j for j in JOBS}
+    for env, seed in itertools.product(SHORT, SEEDS):
+        first = by_name[f"ppo_{SHORT[env]}_s{seed}"]
+        cmd = first.command(campaign.ROOT)
+        assert json.loads(cmd[cmd.index("--env-kwargs") + 1]) == {"reference_acceleration": False}
+        assert "--env-kwargs" not in deep_job("ppo", env, seed).command(campaign.ROOT)
+
+
+def test_the_longer_ppo_runs_continue_every_ppo_seed_after_it():
+    names = [j.name for j in JOBS]
+    by_name = {j.name: j for j in JOBS}
+    for env, seed in itertools.product(SHORT, SEEDS):
+        recipe = deep_job("ppo", env, seed)
+        longer = by_name[f"ppo_v2_5m_{SHORT[env]}_s{seed}"]
+        assert longer.start_from == recipe.name and names.index(recipe.name) < names.index(longer.name)
+        assert longer.timesteps == campaign.PPO_LONGER_STEPS > recipe.timesteps
+        assert _run_of(longer)[:3] == _run_of(recipe)[:3] and longer.hyperparams == recipe.hyperparams
+
+
+def test_the_ppo_recipe_checks_differ_from_the_recipe_only_by_their_hyperparameters():
+    by_name = {j.name: j for j in JOBS}
+    recipe = deep_job("ppo", campaign.SPEED_ENV, 0)
+    for variant, hyperparams in campaign.PPO_CHECKS.items():
+        check = by_name[f"ablation_v2_ppo_{variant}_{SHORT[campaign.SPEED_ENV]}_s0"]
+        assert _run_of(check) == _run_of(recipe) and check.hyperparams == hyperparams != {}
+
+
+def test_the_wide_ppo_recipe_has_three_seeds_on_every_id_its_check_being_one():
+    by_name = {j.name: j for j in JOBS}
+    for env, seed in itertools.product(SHORT, SEEDS):
+        job = campaign.ppo_wide_job(env, seed)
+        assert by_name[job.name] == job and job.hyperparams == campaign.PPO_CHECKS["wide"]
+        assert _run_of(job) == _run_of(deep_job("ppo", env, seed))
+    assert campaign.ppo_wide_job(campaign.SPEED_ENV, 0).name.startswith("ablation_v2_ppo_wide_")
