@@ -443,6 +443,9 @@ def _deep_jobs() -> list[Job]:
 
 #: Env steps of the PPO recipe trained on: its curves still fell at DEEP_STEPS on every id.
 PPO_LONGER_STEPS = 5_000_000
+#: The rigid sensor id's PPO seeds on from there: two of the three still reached a lower validation score in their
+#: last 0.8 M steps to 5 M (by 0.040 and 0.077).
+PPO_LONGEST_STEPS = 8_000_000
 
 
 #: PPO recipe checks (hyper-parameters replacing ppo.yml's) on SPEED_ENV, seed 0, DEEP_STEPS: every PPO seed of
@@ -480,9 +483,12 @@ def _ppo_wide_jobs() -> list[Job]:
 
 
 def _ppo_longer_jobs() -> list[Job]:
-    """The PPO seeds trained on to :data:`PPO_LONGER_STEPS` (``ppo_v2_5m_<id>_s<seed>``), actuator ids first."""
+    """The PPO seeds trained on: every id's to 5 M, then the rigid sensor id's to 8 M; each a copy of the run before.
+
+    Names ``ppo_v2_5m_<id>_s<seed>`` (actuator ids first) and ``ppo_v2_8m_rigid_sensor_s<seed>``.
+    """
     envs = sorted(SHORT, key=lambda env: "Sensor" in env)
-    return [
+    jobs = [
         Job(
             f"ppo_v2_5m_{SHORT[env]}_s{seed}",
             "ppo",
@@ -492,6 +498,19 @@ def _ppo_longer_jobs() -> list[Job]:
             start_from=deep_job("ppo", env, seed).name,
         )
         for env in envs
+        for seed in SEEDS
+    ]
+    env = "HypersonicSensorFault-v0"
+    sensor = SHORT[env]
+    return jobs + [
+        Job(
+            f"ppo_v2_8m_{sensor}_s{seed}",
+            "ppo",
+            env,
+            seed,
+            PPO_LONGEST_STEPS,
+            start_from=f"ppo_v2_5m_{sensor}_s{seed}",
+        )
         for seed in SEEDS
     ]
 

@@ -181,3 +181,11 @@ def test_the_wide_ppo_recipe_has_three_seeds_on_every_id_its_check_being_one():
         assert by_name[job.name] == job and job.hyperparams == campaign.PPO_CHECKS["wide"]
         assert _run_of(job) == _run_of(deep_job("ppo", env, seed))
     assert campaign.ppo_wide_job(campaign.SPEED_ENV, 0).name.startswith("ablation_v2_ppo_wide_")
+
+
+def test_the_rigid_sensor_ppo_seeds_train_on_from_their_5m_copies():
+    by_name = {j.name: j for j in JOBS}
+    for seed in SEEDS:
+        longest = by_name[f"ppo_v2_8m_rigid_sensor_s{seed}"]
+        assert longest.start_from == f"ppo_v2_5m_rigid_sensor_s{seed}"
+        assert longest.timesteps == campaign.PPO_LONGEST_STEPS > campaign.PPO_LONGER_STEPS
