@@ -441,11 +441,13 @@ def _deep_jobs() -> list[Job]:
     )
 
 
-#: Env steps of the PPO recipe trained on: its curves still fell at DEEP_STEPS on every id.
+#: Env steps of the PPO recipe trained on: at DEEP_STEPS its curves still fell on three ids.
 PPO_LONGER_STEPS = 5_000_000
 #: The rigid sensor id's PPO seeds on from there: two of the three still reached a lower validation score in their
 #: last 0.8 M steps to 5 M (by 0.040 and 0.077).
 PPO_LONGEST_STEPS = 8_000_000
+#: The ids in the order the PPO follow-ups train them: the actuator ids first.
+ACTUATOR_FIRST = sorted(SHORT, key=lambda env: "Sensor" in env)
 
 
 #: PPO recipe checks (hyper-parameters replacing ppo.yml's) on SPEED_ENV, seed 0, DEEP_STEPS: every PPO seed of
@@ -460,26 +462,28 @@ PPO_CHECKS = {
 }
 
 
+def _ppo_check_job(variant: str) -> Job:
+    """One PPO recipe check (``ablation_v2_ppo_<variant>_<id>_s0``)."""
+    name = f"ablation_v2_ppo_{variant}_{SHORT[SPEED_ENV]}_s0"
+    return Job(name, "ppo", SPEED_ENV, 0, DEEP_STEPS["ppo"], hyperparams=PPO_CHECKS[variant])
+
+
 def _ppo_check_jobs() -> list[Job]:
-    """The PPO recipe checks (``ablation_v2_ppo_<variant>_<id>_s0``)."""
-    return [
-        Job(f"ablation_v2_ppo_{v}_{SHORT[SPEED_ENV]}_s0", "ppo", SPEED_ENV, 0, DEEP_STEPS["ppo"], hyperparams=hp)
-        for v, hp in PPO_CHECKS.items()
-    ]
+    """Every PPO recipe check."""
+    return [_ppo_check_job(variant) for variant in PPO_CHECKS]
 
 
 def ppo_wide_job(env: str, seed: int) -> Job:
     """The PPO recipe with the ``wide`` check's networks on ``env``; seed 0 on SPEED_ENV is that check itself."""
     if (env, seed) == (SPEED_ENV, 0):
-        return next(j for j in _ppo_check_jobs() if j.name == f"ablation_v2_ppo_wide_{SHORT[SPEED_ENV]}_s0")
+        return _ppo_check_job("wide")
     hyperparams = PPO_CHECKS["wide"]
     return Job(f"ppo_wide_{SHORT[env]}_s{seed}", "ppo", env, seed, DEEP_STEPS["ppo"], hyperparams=hyperparams)
 
 
 def _ppo_wide_jobs() -> list[Job]:
     """The wide PPO recipe, three seeds on every id after its check; the actuator ids first (where the check flew)."""
-    envs = sorted(SHORT, key=lambda env: "Sensor" in env)
-    return [ppo_wide_job(env, seed) for env in envs for seed in SEEDS if (env, seed) != (SPEED_ENV, 0)]
+    return [ppo_wide_job(env, seed) for env in ACTUATOR_FIRST for seed in SEEDS if (env, seed) != (SPEED_ENV, 0)]
 
 
 def _ppo_longer_jobs() -> list[Job]:
@@ -487,7 +491,6 @@ def _ppo_longer_jobs() -> list[Job]:
 
     Names ``ppo_v2_5m_<id>_s<seed>`` (actuator ids first) and ``ppo_v2_8m_rigid_sensor_s<seed>``.
     """
-    envs = sorted(SHORT, key=lambda env: "Sensor" in env)
     jobs = [
         Job(
             f"ppo_v2_5m_{SHORT[env]}_s{seed}",
@@ -497,7 +500,7 @@ def _ppo_longer_jobs() -> list[Job]:
             PPO_LONGER_STEPS,
             start_from=deep_job("ppo", env, seed).name,
         )
-        for env in envs
+        for env in ACTUATOR_FIRST
         for seed in SEEDS
     ]
     env = "HypersonicSensorFault-v0"
